@@ -1,0 +1,3 @@
+//! Types shared by every Autodidact process.
+pub mod point;
+pub use point::PointXYZRGB;
