@@ -92,7 +92,10 @@ mod tests {
     fn rgb_packs_and_unpacks() {
         let c = PointXYZRGB::pack_rgb(0x12, 0x34, 0x56);
         assert_eq!(c, 0x0012_3456);
-        assert_eq!(PointXYZRGB::new(0.0, 0.0, 0.0, c).rgb_bytes(), (0x12, 0x34, 0x56));
+        assert_eq!(
+            PointXYZRGB::new(0.0, 0.0, 0.0, c).rgb_bytes(),
+            (0x12, 0x34, 0x56)
+        );
     }
 
     #[test]
@@ -107,6 +110,9 @@ mod tests {
     #[test]
     fn zero_copy_type_name_is_stable() {
         // The type name is part of the service contract: renaming it breaks running peers.
-        assert_eq!(unsafe { PointXYZRGB::type_name() }, "autodidact::PointXYZRGB");
+        assert_eq!(
+            unsafe { PointXYZRGB::type_name() },
+            "autodidact::PointXYZRGB"
+        );
     }
 }

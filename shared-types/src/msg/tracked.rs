@@ -1,0 +1,153 @@
+//! `perception/objects` and `perception/tracked`: what perception found (thesis 1.2.2–1.2.3).
+
+use iceoryx2_bb_derive_macros::ZeroCopySend;
+use iceoryx2_bb_elementary_traits::zero_copy_send::ZeroCopySend;
+
+use super::Trace;
+use crate::header::CloudHeader;
+
+/// Most clusters one `perception/objects` message lists; more are counted in `dropped`.
+pub const MAX_OBJECTS: usize = 32;
+
+/// State of the tracker (thesis 1.2.3: lock on a centroid, lose it, re-track).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[repr(u32)]
+pub enum TrackStatus {
+    /// No object has been locked yet.
+    Searching = 1,
+    /// The object was found near its last centroid in this frame.
+    Tracking = 2,
+    /// The object was not found this frame; the tracker keeps its last state for a while.
+    Lost = 3,
+    /// After a loss, a candidate was found and is being confirmed.
+    Retracking = 4,
+}
+
+impl TrackStatus {
+    pub fn from_raw(raw: u32) -> Option<Self> {
+        match raw {
+            1 => Some(Self::Searching),
+            2 => Some(Self::Tracking),
+            3 => Some(Self::Lost),
+            4 => Some(Self::Retracking),
+            _ => None,
+        }
+    }
+}
+
+/// Summary of one segmented object (a Euclidean cluster above the table), base frame.
+#[derive(Debug, Default, Clone, Copy, PartialEq, ZeroCopySend)]
+#[type_name("autodidact::ObjectSummary")]
+#[repr(C)]
+pub struct ObjectSummary {
+    /// Tracker id (stable across frames while tracked); 0 = not tracked.
+    pub track_id: u32,
+    pub point_count: u32,
+    pub centroid_m: [f32; 3],
+    pub bbox_min_m: [f32; 3],
+    pub bbox_max_m: [f32; 3],
+}
+
+/// `perception/objects`: every cluster of one frame.
+#[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
+#[type_name("autodidact::ObjectList")]
+#[repr(C)]
+pub struct ObjectList {
+    pub trace: Trace,
+    len: u32,
+    /// Clusters that did not fit in [`MAX_OBJECTS`].
+    pub dropped: u32,
+    objects: [ObjectSummary; MAX_OBJECTS],
+}
+
+impl Default for ObjectList {
+    fn default() -> Self {
+        Self {
+            trace: Trace::default(),
+            len: 0,
+            dropped: 0,
+            objects: [ObjectSummary::default(); MAX_OBJECTS],
+        }
+    }
+}
+
+impl ObjectList {
+    /// Adds an object; past capacity it is counted in `dropped` and `false` is returned.
+    pub fn push(&mut self, object: ObjectSummary) -> bool {
+        let len = self.as_slice().len();
+        if len == MAX_OBJECTS {
+            self.dropped = self.dropped.saturating_add(1);
+            return false;
+        }
+        self.objects[len] = object;
+        self.len += 1;
+        true
+    }
+
+    pub fn as_slice(&self) -> &[ObjectSummary] {
+        &self.objects[..(self.len as usize).min(MAX_OBJECTS)]
+    }
+}
+
+/// `perception/tracked` user header: the tracked object's cloud (the payload, full
+/// resolution crop, "preprocessing 2" of thesis 1.2.6) and its track.
+#[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
+#[type_name("autodidact::TrackedHeader")]
+#[repr(C)]
+pub struct TrackedHeader {
+    pub cloud: CloudHeader,
+    /// Raw [`TrackStatus`].
+    pub status: u32,
+    /// Frames since the lock (reset on loss).
+    pub frames_tracked: u32,
+    pub object: ObjectSummary,
+    /// Monotonic ns of the last frame the object was seen in.
+    pub last_seen_ns: u64,
+}
+
+impl Default for TrackedHeader {
+    fn default() -> Self {
+        Self {
+            cloud: CloudHeader::default(),
+            status: TrackStatus::Searching as u32,
+            frames_tracked: 0,
+            object: ObjectSummary::default(),
+            last_seen_ns: 0,
+        }
+    }
+}
+
+impl TrackedHeader {
+    pub fn status(&self) -> Option<TrackStatus> {
+        TrackStatus::from_raw(self.status)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn object_list_counts_what_does_not_fit() {
+        let mut l = ObjectList::default();
+        for i in 0..MAX_OBJECTS + 3 {
+            l.push(ObjectSummary {
+                point_count: i as u32,
+                ..Default::default()
+            });
+        }
+        assert_eq!(l.as_slice().len(), MAX_OBJECTS);
+        assert_eq!(l.dropped, 3);
+        assert_eq!(l.as_slice()[5].point_count, 5);
+    }
+
+    #[test]
+    fn track_status_decodes_known_values_only() {
+        assert_eq!(TrackStatus::from_raw(2), Some(TrackStatus::Tracking));
+        assert_eq!(TrackStatus::from_raw(0), None);
+        assert_eq!(
+            TrackedHeader::default().status(),
+            Some(TrackStatus::Searching)
+        );
+    }
+}

@@ -1,0 +1,110 @@
+//! Every iceoryx2 service of the system, in one place.
+//!
+//! A service name is a contract between processes: change it here and every process follows.
+//! Each service has an event service of the same name that its publisher notifies after every
+//! send (iceoryx2 subscribers cannot be attached to a WaitSet directly).
+
+use crate::header::StageId;
+
+pub const CAMERA_POINTS: &str = "camera/points";
+pub const PERCEPTION_OBJECTS: &str = "perception/objects";
+pub const PERCEPTION_TRACKED: &str = "perception/tracked";
+pub const GRASP_POSE: &str = "grasp/pose";
+pub const ARM_GOAL: &str = "arm/goal";
+pub const ARM_STATE: &str = "arm/state";
+pub const SUPERVISOR_STATE: &str = "supervisor/state";
+
+/// How a service's payload is shaped.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum PayloadKind {
+    /// `[PointXYZRGB]` slice with the named user header.
+    Cloud { header: &'static str },
+    /// One fixed-size message of the named type.
+    Message { payload: &'static str },
+}
+
+/// What a service carries and who publishes it.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct ServiceInfo {
+    pub name: &'static str,
+    pub payload: PayloadKind,
+    pub producer: StageId,
+    pub description: &'static str,
+}
+
+/// All services, in pipeline order.
+pub const ALL: &[ServiceInfo] = &[
+    ServiceInfo {
+        name: CAMERA_POINTS,
+        payload: PayloadKind::Cloud {
+            header: "CloudHeader",
+        },
+        producer: StageId::Capture,
+        description: "organized 640x480 clouds in the base frame, invalid pixels NaN",
+    },
+    ServiceInfo {
+        name: PERCEPTION_OBJECTS,
+        payload: PayloadKind::Message {
+            payload: "ObjectList",
+        },
+        producer: StageId::Perception,
+        description: "every segmented object of a frame",
+    },
+    ServiceInfo {
+        name: PERCEPTION_TRACKED,
+        payload: PayloadKind::Cloud {
+            header: "TrackedHeader",
+        },
+        producer: StageId::Perception,
+        description: "full-resolution crop of the tracked object and its track",
+    },
+    ServiceInfo {
+        name: GRASP_POSE,
+        payload: PayloadKind::Message {
+            payload: "GraspResult",
+        },
+        producer: StageId::Grasp,
+        description: "grasp pose, verdict and quality for the tracked object",
+    },
+    ServiceInfo {
+        name: ARM_GOAL,
+        payload: PayloadKind::Message { payload: "ArmGoal" },
+        producer: StageId::Supervisor,
+        description: "commands for the arm controller",
+    },
+    ServiceInfo {
+        name: ARM_STATE,
+        payload: PayloadKind::Message {
+            payload: "ArmState",
+        },
+        producer: StageId::Arm,
+        description: "joint state, sequence phase and faults of the arm",
+    },
+    ServiceInfo {
+        name: SUPERVISOR_STATE,
+        payload: PayloadKind::Message {
+            payload: "SupervisorState",
+        },
+        producer: StageId::Supervisor,
+        description: "scheduler state machine phase and view count",
+    },
+];
+
+/// Looks a service up by name.
+pub fn info(name: &str) -> Option<&'static ServiceInfo> {
+    ALL.iter().find(|s| s.name == name)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn service_names_are_unique_and_found() {
+        for (i, a) in ALL.iter().enumerate() {
+            assert!(ALL[i + 1..].iter().all(|b| b.name != a.name), "{}", a.name);
+            assert_eq!(info(a.name), Some(a));
+        }
+        assert!(info("camera/nope").is_none());
+    }
+}
