@@ -31,6 +31,7 @@
 
 pub mod cloud;
 pub mod error;
+pub mod logging;
 pub mod node;
 
 pub use cloud::{

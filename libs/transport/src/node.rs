@@ -1,6 +1,7 @@
 //! The process's iceoryx2 node: prefix, config file, dead-node cleanup, listing.
 
 use std::path::{Path, PathBuf};
+use std::time::Duration;
 
 use iceoryx2::config::Config;
 use iceoryx2::node::NodeView;
@@ -10,6 +11,9 @@ use shared_types::config::TransportConfig;
 use tracing::{info, warn};
 
 use crate::error::TransportError;
+
+/// Longest wait for another cleaner (thread or process) of the same dead node.
+const CLEANUP_TIMEOUT: Duration = Duration::from_secs(2);
 
 /// What cleaning up after crashed processes found.
 #[derive(Debug, Default, Clone, Copy, PartialEq, Eq)]
@@ -181,6 +185,12 @@ impl Transport {
         self.node.name().as_str().to_string()
     }
 
+    /// Sleeps for `duration` unless a termination request (SIGINT/SIGTERM) arrives first.
+    /// Returns `false` when the process should stop.
+    pub fn sleep(&self, duration: Duration) -> bool {
+        self.node.wait(duration).is_ok()
+    }
+
     /// What the cleanup at creation found.
     pub fn startup_cleanup(&self) -> CleanupReport {
         self.startup_cleanup
@@ -198,7 +208,9 @@ impl Transport {
                     .as_ref()
                     .map(|d| d.name().as_str().to_string())
                     .unwrap_or_default();
-                match view.try_remove_stale_resources() {
+                // Blocking, with a bound: iceoryx2 lets one thread per process clean at a
+                // time, and another process may be cleaning the same node right now.
+                match view.blocking_remove_stale_resources(CLEANUP_TIMEOUT) {
                     Ok(()) => report.cleaned += 1,
                     Err(e) => {
                         report.failed += 1;
