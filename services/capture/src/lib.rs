@@ -1,0 +1,22 @@
+//! The capture process (thesis 1.1): publishes organized clouds in the robot base frame on
+//! `camera/points`, invalid pixels as NaN.
+//!
+//! | module | job |
+//! |---|---|
+//! | [`source`] | the backend seam ([`source::FrameSource`]): replay now, Kinect and simulator later |
+//! | [`replay`] | recorded PCD/PLY files from a file, folder or glob, in name order |
+//! | [`frame_transform`] | camera frame → base frame with the configured extrinsics |
+//! | [`pacing`] | fixed rate on an absolute schedule, or as fast as subscribers take them |
+//! | [`capture_loop`] | frame → transform → publish, independent of IPC and clock |
+//! | [`publisher_sink`] | the loop's sink on an iceoryx2 cloud publisher |
+
+pub mod capture_loop;
+pub mod error;
+pub mod frame_transform;
+pub mod pacing;
+pub mod publisher_sink;
+pub mod replay;
+pub mod source;
+
+pub use capture_loop::{CaptureSettings, CaptureStats, CloudSink, Proceed, Waiter, run_capture};
+pub use error::CaptureError;

@@ -1,0 +1,167 @@
+//! `autodidact-capture`: wires the capture loop to config, iceoryx2 and signals.
+
+use std::path::PathBuf;
+use std::process::ExitCode;
+use std::time::Duration;
+
+use capture::pacing::Pacing;
+use capture::publisher_sink::NodeWaiter;
+use capture::replay::ReplaySource;
+use capture::{CaptureSettings, run_capture};
+use clap::Parser;
+use shared_types::StageId;
+use shared_types::config::{self, CaptureConfig, InputFrame};
+use tracing::{error, info};
+use transport::{CloudPublisher, CloudPublisherOptions, Delivery, Transport};
+
+/// Publishes organized point clouds in the robot base frame on `camera/points`.
+#[derive(Debug, Parser)]
+#[command(name = "autodidact-capture", version)]
+struct Args {
+    /// Capture config (default: <config dir>/capture.toml; the config dir is
+    /// $AUTODIDACT_CONFIG_DIR, ./config or /etc/autodidact).
+    #[arg(long)]
+    config: Option<PathBuf>,
+    /// Transport config (default: transport.toml next to the capture config).
+    #[arg(long)]
+    transport: Option<PathBuf>,
+    /// iceoryx2 prefix, overriding transport.toml (isolates tests and parallel systems).
+    #[arg(long)]
+    prefix: Option<String>,
+    /// Replay source (file, folder or glob), overriding replay.source.
+    #[arg(long)]
+    source: Option<PathBuf>,
+    /// Frames per second, overriding replay.rate_hz.
+    #[arg(long, conflicts_with = "afap")]
+    rate: Option<f64>,
+    /// As fast as subscribers take the clouds (lossless, back-pressure).
+    #[arg(long)]
+    afap: bool,
+    /// Start again after the last file.
+    #[arg(long = "loop")]
+    loop_playback: bool,
+    /// Stop after this many frames.
+    #[arg(long)]
+    max_frames: Option<u64>,
+    /// Subscribers to wait for before the first frame.
+    #[arg(long)]
+    wait_for_subscribers: Option<u32>,
+    /// Frame the files' points are in: camera (transformed with the extrinsics) or base.
+    #[arg(long, value_parser = ["camera", "base"])]
+    input_frame: Option<String>,
+}
+
+fn main() -> ExitCode {
+    transport::logging::init_logging();
+    match run(Args::parse()) {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            error!("{e}");
+            eprintln!("autodidact-capture: error: {e}");
+            ExitCode::FAILURE
+        }
+    }
+}
+
+fn run(args: Args) -> Result<(), Box<dyn std::error::Error + Send + Sync>> {
+    let config_file = args
+        .config
+        .clone()
+        .unwrap_or_else(|| transport::default_config_dir().join("capture.toml"));
+    let mut cfg: CaptureConfig = config::load(&config_file)?;
+    cfg.replay.source = config::resolve_relative(&config_file, &cfg.replay.source);
+    apply_overrides(&mut cfg, &args);
+    let mut v = config::Validator::default();
+    config::Validate::validate(&cfg, &mut v);
+    v.finish(&PathBuf::from("command line"))?;
+
+    let transport_file = args.transport.clone().unwrap_or_else(|| {
+        config_file
+            .parent()
+            .unwrap_or(std::path::Path::new("."))
+            .join("transport.toml")
+    });
+    let transport_cfg = transport::load_config(&transport_file, args.prefix.as_deref())?;
+    let transport = Transport::open("capture", &transport_cfg)?;
+
+    let replay = &cfg.replay;
+    let pacing = match replay.rate_hz {
+        Some(hz) => Pacing::Rate { hz },
+        None => Pacing::AsFastAsPossible,
+    };
+    let delivery = match pacing {
+        Pacing::Rate { .. } => Delivery::Latest,
+        Pacing::AsFastAsPossible => Delivery::Lossless,
+    };
+    let mut source = ReplaySource::open(&replay.source, replay.loop_playback)?;
+    let mut publisher = CloudPublisher::new(
+        &transport,
+        &cfg.service,
+        CloudPublisherOptions {
+            delivery,
+            stage: StageId::Capture,
+            max_points: None,
+        },
+    )?;
+    // Lossless delivery only holds for subscribers already connected: without one, "as
+    // fast as subscribers take them" would discard every frame.
+    let wanted = match delivery {
+        Delivery::Lossless => replay.wait_for_subscribers.max(1),
+        Delivery::Latest => replay.wait_for_subscribers,
+    };
+    if wanted > 0 {
+        info!(service = %cfg.service, wanted, "waiting for subscribers");
+        let connected = publisher.wait_for_subscribers(
+            wanted as usize,
+            Duration::from_secs_f64(replay.wait_timeout_s),
+        )?;
+        info!(connected, "subscribers connected");
+    }
+    let settings = CaptureSettings {
+        camera_in_base: (replay.input_frame == InputFrame::Camera)
+            .then(|| cfg.extrinsics.pose().to_isometry()),
+        pacing,
+        max_frames: replay.max_frames,
+    };
+    let stats = run_capture(
+        &mut source,
+        &mut publisher,
+        &mut NodeWaiter(&transport),
+        &settings,
+    )?;
+    info!(
+        frames = stats.frames,
+        points = stats.points,
+        overruns = stats.overruns,
+        stopped = stats.stopped,
+        "done"
+    );
+    Ok(())
+}
+
+fn apply_overrides(cfg: &mut CaptureConfig, args: &Args) {
+    let r = &mut cfg.replay;
+    if let Some(s) = &args.source {
+        r.source = s.clone();
+    }
+    if let Some(hz) = args.rate {
+        r.rate_hz = Some(hz);
+    }
+    if args.afap {
+        r.rate_hz = None;
+    }
+    if args.loop_playback {
+        r.loop_playback = true;
+    }
+    if let Some(n) = args.max_frames {
+        r.max_frames = Some(n);
+    }
+    if let Some(n) = args.wait_for_subscribers {
+        r.wait_for_subscribers = n;
+    }
+    match args.input_frame.as_deref() {
+        Some("camera") => r.input_frame = InputFrame::Camera,
+        Some("base") => r.input_frame = InputFrame::Base,
+        _ => {}
+    }
+}

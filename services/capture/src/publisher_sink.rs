@@ -1,0 +1,44 @@
+//! The capture loop's [`CloudSink`] and [`Waiter`] on the transport layer.
+
+use std::time::Duration;
+
+use shared_types::clock::monotonic_ns;
+use shared_types::{CloudHeader, PointXYZRGB};
+use transport::{CloudPublisher, Transport};
+
+use crate::capture_loop::{CloudSink, Proceed, Waiter};
+use crate::error::CaptureError;
+
+impl CloudSink for CloudPublisher<CloudHeader> {
+    fn capacity(&self) -> usize {
+        CloudPublisher::capacity(self)
+    }
+
+    fn publish(
+        &mut self,
+        header: CloudHeader,
+        points: usize,
+        fill: &mut dyn FnMut(usize) -> PointXYZRGB,
+    ) -> Result<u64, CaptureError> {
+        let mut loan = self.loan(points)?;
+        // The stage began when the frame was taken, not when the sample was loaned.
+        loan.set_stage_in(header.capture_stamp_ns);
+        *loan.header_mut() = header;
+        Ok(self.send(loan.write_from_fn(fill))?.sequence)
+    }
+}
+
+/// Sleeps on the node, so SIGINT/SIGTERM end the wait at once.
+pub struct NodeWaiter<'a>(pub &'a Transport);
+
+impl Waiter for NodeWaiter<'_> {
+    fn wait_until(&mut self, deadline_ns: u64) -> Proceed {
+        let now = monotonic_ns();
+        let wait = Duration::from_nanos(deadline_ns.saturating_sub(now));
+        if self.0.sleep(wait) {
+            Proceed::Continue
+        } else {
+            Proceed::Stop
+        }
+    }
+}
