@@ -1,0 +1,264 @@
+//! `autodidact`: starts the system, inspects it, benchmarks it.
+
+mod bench_ipc;
+mod inspect;
+mod latency_stats;
+mod run_system;
+
+use std::path::PathBuf;
+use std::process::ExitCode;
+use std::time::Duration;
+
+use clap::{Parser, Subcommand};
+
+#[derive(Debug, Parser)]
+#[command(
+    name = "autodidact",
+    version,
+    about = "A robot that teaches itself what objects look like"
+)]
+struct Cli {
+    #[command(subcommand)]
+    command: Cmd,
+}
+
+/// Where to find the live system.
+#[derive(Debug, clap::Args)]
+struct Target {
+    /// Config folder (default: $AUTODIDACT_CONFIG_DIR, ./config, /etc/autodidact).
+    #[arg(long)]
+    config_dir: Option<PathBuf>,
+    /// iceoryx2 prefix of the system, overriding transport.toml.
+    #[arg(long)]
+    prefix: Option<String>,
+}
+
+impl Target {
+    fn config_dir(&self) -> PathBuf {
+        self.config_dir
+            .clone()
+            .unwrap_or_else(transport::default_config_dir)
+    }
+
+    fn transport(&self, node: &str) -> Result<transport::Transport, String> {
+        let cfg = transport::load_config(
+            &self.config_dir().join("transport.toml"),
+            self.prefix.as_deref(),
+        )
+        .map_err(|e| e.to_string())?;
+        transport::Transport::open(node, &cfg).map_err(|e| e.to_string())
+    }
+}
+
+#[derive(Debug, Subcommand)]
+enum Cmd {
+    /// Start the system on its configured (by default simulated/replayed) hardware and show
+    /// what flows; Ctrl-C stops it.
+    Run {
+        #[command(flatten)]
+        target: Target,
+        /// Stop after this many seconds.
+        #[arg(long)]
+        duration: Option<f64>,
+        /// One JSON object per second instead of text.
+        #[arg(long)]
+        json: bool,
+    },
+    /// List live services and nodes.
+    Services {
+        #[command(flatten)]
+        target: Target,
+        #[arg(long)]
+        json: bool,
+    },
+    /// Message rate and size of a live cloud service.
+    Hz {
+        /// Service name, e.g. camera/points.
+        service: String,
+        #[command(flatten)]
+        target: Target,
+        /// Seconds per report line.
+        #[arg(long, default_value_t = 1.0)]
+        window: f64,
+        /// Stop after this many seconds.
+        #[arg(long)]
+        duration: Option<f64>,
+        /// Stop after this many messages.
+        #[arg(long)]
+        count: Option<u64>,
+        /// Seconds to wait for the service to appear.
+        #[arg(long, default_value_t = 10.0)]
+        wait: f64,
+        #[arg(long)]
+        json: bool,
+    },
+    /// Benchmarks.
+    Bench {
+        #[command(subcommand)]
+        bench: BenchCmd,
+    },
+}
+
+#[derive(Debug, Subcommand)]
+enum BenchCmd {
+    /// Zero-copy shared memory against a Unix domain socket, two processes, same bytes.
+    Ipc {
+        /// Points per message (16 B each); 640×480 by default.
+        #[arg(long, default_value_t = 307_200)]
+        points: usize,
+        /// Measured messages per path (after 20 warm-up messages).
+        #[arg(long, default_value_t = 300)]
+        messages: usize,
+        /// Messages per second; 0 = as fast as possible.
+        #[arg(long, default_value_t = 30.0)]
+        rate: f64,
+        /// Run 10k, 100k, 307.2k and 1.2M points one after another.
+        #[arg(long, conflicts_with = "points")]
+        sweep: bool,
+        /// One JSON object (per size) instead of a table.
+        #[arg(long)]
+        json: bool,
+    },
+    /// The receiving process of `bench ipc` (started by it).
+    #[command(hide = true)]
+    IpcPeer {
+        #[arg(long)]
+        mode: String,
+        #[arg(long)]
+        endpoint: String,
+        #[arg(long)]
+        points: usize,
+        #[arg(long)]
+        messages: usize,
+    },
+}
+
+fn secs(s: f64, what: &str) -> Result<Duration, String> {
+    Duration::try_from_secs_f64(s)
+        .map_err(|_| format!("{what} must be a non-negative number of seconds, got {s}"))
+}
+
+fn main() -> ExitCode {
+    transport::logging::init_logging();
+    match run(Cli::parse()) {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("autodidact: error: {e}");
+            ExitCode::FAILURE
+        }
+    }
+}
+
+fn run(cli: Cli) -> Result<(), String> {
+    match cli.command {
+        Cmd::Run {
+            target,
+            duration,
+            json,
+        } => {
+            let summary = run_system::run_system(&run_system::RunOptions {
+                config_dir: target.config_dir(),
+                prefix: target.prefix.clone(),
+                duration: duration.map(|d| secs(d, "--duration")).transpose()?,
+                json,
+            })?;
+            if !json {
+                println!(
+                    "{} clouds in {:.1} s ({:.2} Hz), {} lost",
+                    summary.messages, summary.seconds, summary.rate_hz, summary.lost
+                );
+            }
+            Ok(())
+        }
+        Cmd::Services { target, json } => {
+            inspect::print_services(&target.transport("inspect")?, json)
+        }
+        Cmd::Hz {
+            service,
+            target,
+            window,
+            duration,
+            count,
+            wait,
+            json,
+        } => {
+            let t = target.transport("hz")?;
+            if window <= 0.0 || !window.is_finite() {
+                return Err(format!("--window must be positive, got {window}"));
+            }
+            let summary = inspect::hz(
+                &t,
+                &service,
+                &inspect::HzOptions {
+                    window: secs(window, "--window")?,
+                    duration: duration.map(|d| secs(d, "--duration")).transpose()?,
+                    count,
+                    json,
+                    wait: secs(wait, "--wait")?,
+                },
+            )?;
+            if !json {
+                println!(
+                    "{service}: {} messages in {:.1} s ({:.2} Hz), {} lost",
+                    summary.messages, summary.seconds, summary.rate_hz, summary.lost
+                );
+            }
+            Ok(())
+        }
+        Cmd::Bench {
+            bench:
+                BenchCmd::Ipc {
+                    points,
+                    messages,
+                    rate,
+                    sweep,
+                    json,
+                },
+        } => {
+            if !(rate >= 0.0 && rate.is_finite()) {
+                return Err(format!("--rate must be >= 0, got {rate}"));
+            }
+            if messages == 0 {
+                return Err("--messages must be at least 1".into());
+            }
+            let sizes = if sweep {
+                vec![10_000, 100_000, 307_200, 1_228_800]
+            } else {
+                vec![points]
+            };
+            let mut reports = Vec::new();
+            for points in sizes {
+                if points == 0
+                    || points > shared_types::config::transport::MAX_CLOUD_POINTS_LIMIT as usize
+                {
+                    return Err(format!(
+                        "--points must be in [1, {}], got {points}",
+                        shared_types::config::transport::MAX_CLOUD_POINTS_LIMIT
+                    ));
+                }
+                let r = bench_ipc::run(&bench_ipc::BenchParams {
+                    points,
+                    messages,
+                    rate_hz: rate,
+                })?;
+                if json {
+                    println!("{}", serde_json::to_string(&r).map_err(|e| e.to_string())?);
+                }
+                reports.push(r);
+            }
+            if !json {
+                bench_ipc::print_table(&reports);
+            }
+            Ok(())
+        }
+        Cmd::Bench {
+            bench:
+                BenchCmd::IpcPeer {
+                    mode,
+                    endpoint,
+                    points,
+                    messages,
+                },
+        } => bench_ipc::run_peer(&mode, &endpoint, points, messages),
+    }
+}

@@ -1,0 +1,79 @@
+//! `autodidact run`: starts the system's processes and shows what flows.
+//!
+//! Today the system is the capture process (replaying the configured scene); later issues add
+//! perception, grasp, arm, supervisor and reconstruction here, each as its own process, the
+//! way systemd starts them on the robot.
+
+use std::path::{Path, PathBuf};
+use std::process::Command;
+use std::time::Duration;
+
+use shared_types::services::CAMERA_POINTS;
+use transport::Transport;
+
+use crate::inspect::{HzOptions, HzSummary, hz};
+use process_guard::{ChildGuard, sibling_binary};
+
+pub struct RunOptions {
+    pub config_dir: PathBuf,
+    pub prefix: Option<String>,
+    pub duration: Option<Duration>,
+    pub json: bool,
+}
+
+/// Starts the processes, prints `hz` of `camera/points` until `duration` or Ctrl-C, stops them.
+pub fn run_system(opts: &RunOptions) -> Result<HzSummary, String> {
+    let transport_file = opts.config_dir.join("transport.toml");
+    let transport_cfg = transport::load_config(&transport_file, opts.prefix.as_deref())
+        .map_err(|e| e.to_string())?;
+    let capture_exe = sibling_binary("autodidact-capture")?;
+    let mut capture = spawn_service(
+        &capture_exe,
+        &opts.config_dir.join("capture.toml"),
+        &transport_file,
+        &transport_cfg.prefix,
+    )?;
+    let t = Transport::open("run", &transport_cfg).map_err(|e| e.to_string())?;
+    let result = hz(
+        &t,
+        CAMERA_POINTS,
+        &HzOptions {
+            window: Duration::from_secs(1),
+            duration: opts.duration,
+            count: None,
+            json: opts.json,
+            wait: Duration::from_secs(20),
+        },
+    );
+    if let Ok(Some(status)) = capture.try_wait()
+        && !status.success()
+    {
+        return Err(format!(
+            "autodidact-capture stopped: {status} (its error is above)"
+        ));
+    }
+    capture.terminate(Duration::from_secs(5));
+    result
+}
+
+fn spawn_service(
+    exe: &Path,
+    config: &Path,
+    transport: &Path,
+    prefix: &str,
+) -> Result<ChildGuard, String> {
+    let name = exe
+        .file_name()
+        .map(|n| n.to_string_lossy().into_owned())
+        .unwrap_or_default();
+    ChildGuard::spawn(
+        &name,
+        Command::new(exe)
+            .arg("--config")
+            .arg(config)
+            .arg("--transport")
+            .arg(transport)
+            .args(["--prefix", prefix]),
+    )
+    .map_err(|e| e.to_string())
+}
