@@ -5,6 +5,10 @@
 //! (`target/<profile>/`); the README's test command builds them first.
 
 use std::path::{Path, PathBuf};
+use std::process::{Command, Stdio};
+use std::time::Duration;
+
+use shared_types::PointXYZRGB;
 
 pub use process_guard::ChildGuard;
 
@@ -112,4 +116,66 @@ pub fn remove_prefix_leftovers(prefix: &str) {
             }
         }
     }
+}
+
+/// Writes an unorganized cloud of `points` points (x increasing, z = 1 m) to `dir/name`.
+pub fn write_synthetic_cloud(
+    dir: &Path,
+    name: &str,
+    points: usize,
+    encoding: cloud_io::pcd::Encoding,
+) -> PathBuf {
+    let path = dir.join(name);
+    let cloud = cloud_io::PointCloud::unorganized(
+        (0..points)
+            .map(|i| PointXYZRGB::new(i as f32 * 1e-3, 0.0, 1.0, 7))
+            .collect(),
+    );
+    cloud_io::pcd::write(&path, &cloud, encoding).expect("write synthetic cloud");
+    path
+}
+
+/// `replay.source = …` for a `write_configs` body.
+pub fn source_line(file: &Path) -> String {
+    format!("source = {:?}", file.display().to_string())
+}
+
+/// Starts `autodidact-capture --config <config> <extra…>`, its stderr in `dir/capture.log`.
+pub fn spawn_capture(dir: &Path, config: &Path, extra: &[&str]) -> ChildGuard {
+    let log = std::fs::File::create(dir.join("capture.log")).expect("capture log");
+    ChildGuard::spawn(
+        "autodidact-capture",
+        Command::new(bin("autodidact-capture"))
+            .arg("--config")
+            .arg(config)
+            .args(extra)
+            .stdout(Stdio::null())
+            .stderr(log),
+    )
+    .expect("start autodidact-capture")
+}
+
+/// What `spawn_capture` logged.
+pub fn capture_log(dir: &Path) -> String {
+    std::fs::read_to_string(dir.join("capture.log")).unwrap_or_default()
+}
+
+/// Runs capture with a `[replay]` body that must fail; returns its log.
+pub fn capture_failure(
+    test: &str,
+    max_points: u32,
+    replay: impl FnOnce(&Path) -> String,
+) -> String {
+    let dir = TempDir::new(test);
+    let prefix = unique_prefix(test);
+    let body = replay(dir.path());
+    let config = write_configs(dir.path(), &prefix, max_points, &body);
+    let mut capture = spawn_capture(dir.path(), &config, &[]);
+    let status = capture
+        .wait_timeout(Duration::from_secs(30))
+        .expect("capture exits by itself");
+    let log = capture_log(dir.path());
+    assert!(!status.success(), "capture should have failed:\n{log}");
+    remove_prefix_leftovers(&prefix);
+    log
 }

@@ -1,34 +1,15 @@
 //! The capture process replays recorded clouds to a subscriber in another process over
 //! shared memory (architecture test tier 2 + 3).
 
-use std::fs::File;
 use std::path::Path;
-use std::process::{Command, Stdio};
 use std::time::Duration;
 
 use autodidact_tests::*;
 use capture::frame_transform::FrameTransform;
+use cloud_io::pcd::Encoding;
 use shared_types::config::Extrinsics;
 use shared_types::{CloudHeader, FrameId, PointXYZRGB, StageId};
 use transport::{CloudSubscriber, Recv, Transport};
-
-fn spawn_capture(dir: &Path, config: &Path, extra: &[&str]) -> ChildGuard {
-    let log = File::create(dir.join("capture.log")).unwrap();
-    ChildGuard::spawn(
-        "autodidact-capture",
-        Command::new(bin("autodidact-capture"))
-            .arg("--config")
-            .arg(config)
-            .args(extra)
-            .stdout(Stdio::null())
-            .stderr(log),
-    )
-    .unwrap()
-}
-
-fn log_of(dir: &Path) -> String {
-    std::fs::read_to_string(dir.join("capture.log")).unwrap_or_default()
-}
 
 /// Replays `file` three times (lossless) and returns the clouds the subscriber got.
 fn replay_three(
@@ -51,7 +32,7 @@ fn replay_three(
     let mut capture = spawn_capture(dir.path(), &config, &["--afap"]);
     let t = Transport::open("test_sub", &transport_config(dir.path())).unwrap();
     let sub = CloudSubscriber::<CloudHeader>::new(&t, "camera/points", Duration::from_secs(30))
-        .unwrap_or_else(|e| panic!("{e}\ncapture log:\n{}", log_of(dir.path())));
+        .unwrap_or_else(|e| panic!("{e}\ncapture log:\n{}", capture_log(dir.path())));
     let mut got = Vec::new();
     while got.len() < 3 {
         match sub.recv_timeout(Duration::from_secs(30)).unwrap() {
@@ -59,14 +40,18 @@ fn replay_three(
             other => panic!(
                 "after {} clouds: {other:?}\ncapture log:\n{}",
                 got.len(),
-                log_of(dir.path())
+                capture_log(dir.path())
             ),
         }
     }
     let status = capture
         .wait_timeout(Duration::from_secs(30))
         .expect("capture exits after max_frames");
-    assert!(status.success(), "capture failed:\n{}", log_of(dir.path()));
+    assert!(
+        status.success(),
+        "capture failed:\n{}",
+        capture_log(dir.path())
+    );
     drop(sub);
     drop(t);
     remove_prefix_leftovers(&prefix);
@@ -134,57 +119,27 @@ fn camera_frame_replay_arrives_in_the_base_frame() {
     assert!(valid.iter().filter(|p| p.z < 1.1).count() * 10 > valid.len() * 9);
 }
 
-fn synthetic_pcd(dir: &Path, points: usize) -> std::path::PathBuf {
-    let path = dir.join("synthetic.pcd");
-    let cloud = cloud_io::PointCloud::unorganized(
-        (0..points)
-            .map(|i| PointXYZRGB::new(i as f32 * 1e-3, 0.0, 1.0, 0))
-            .collect(),
-    );
-    cloud_io::pcd::write(&path, &cloud, cloud_io::pcd::Encoding::Binary).unwrap();
-    path
-}
-
 #[test]
 fn capture_refuses_a_cloud_above_the_capacity_and_says_so() {
-    let dir = TempDir::new("oversize_capture");
-    let prefix = unique_prefix("oversize_capture");
-    let file = synthetic_pcd(dir.path(), 2000);
-    let config = write_configs(
-        dir.path(),
-        &prefix,
-        1000,
-        &format!("source = {:?}", file.display().to_string()),
-    );
-    let mut capture = spawn_capture(dir.path(), &config, &[]);
-    let status = capture
-        .wait_timeout(Duration::from_secs(30))
-        .expect("capture exits");
-    assert!(!status.success());
-    let log = log_of(dir.path());
+    let log = capture_failure("oversize_capture", 1000, |dir| {
+        source_line(&write_synthetic_cloud(
+            dir,
+            "synthetic.pcd",
+            2000,
+            Encoding::Binary,
+        ))
+    });
     assert!(
         log.contains("synthetic.pcd: 2000 points exceed the cloud capacity of 1000"),
         "{log}"
     );
-    remove_prefix_leftovers(&prefix);
 }
 
 #[test]
 fn capture_refuses_a_bad_config_naming_file_and_key() {
-    let dir = TempDir::new("bad_config");
-    let prefix = unique_prefix("bad_config");
-    let config = write_configs(
-        dir.path(),
-        &prefix,
-        1000,
-        "source = \"x.pcd\"\nrate_hz = -3.0",
-    );
-    let mut capture = spawn_capture(dir.path(), &config, &[]);
-    let status = capture
-        .wait_timeout(Duration::from_secs(30))
-        .expect("capture exits");
-    assert!(!status.success());
-    let log = log_of(dir.path());
+    let log = capture_failure("bad_config", 1000, |_| {
+        "source = \"x.pcd\"\nrate_hz = -3.0".into()
+    });
     assert!(
         log.contains("capture.toml: replay.rate_hz = -3.0: must be in [0.01, 1000]"),
         "{log}"
@@ -193,18 +148,11 @@ fn capture_refuses_a_bad_config_naming_file_and_key() {
 
 #[test]
 fn capture_reports_a_missing_replay_source() {
-    let dir = TempDir::new("missing_source");
-    let prefix = unique_prefix("missing_source");
-    let config = write_configs(dir.path(), &prefix, 1000, "source = \"nothing/*.pcd\"");
-    let mut capture = spawn_capture(dir.path(), &config, &[]);
-    let status = capture
-        .wait_timeout(Duration::from_secs(30))
-        .expect("capture exits");
-    assert!(!status.success());
-    let log = log_of(dir.path());
+    let log = capture_failure("missing_source", 1000, |_| {
+        "source = \"nothing/*.pcd\"".into()
+    });
     assert!(
         log.contains("nothing/*.pcd: matches no .pcd or .ply file"),
         "{log}"
     );
-    remove_prefix_leftovers(&prefix);
 }

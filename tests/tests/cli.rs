@@ -1,62 +1,58 @@
 //! The `autodidact` command against a live system: services, hz, run, bench ipc.
 
 use std::path::Path;
-use std::process::{Command, Stdio};
+use std::process::Command;
 use std::time::Duration;
 
 use autodidact_tests::*;
-use shared_types::PointXYZRGB;
 
 fn synthetic_system(test: &str, points: usize) -> (TempDir, String) {
     let dir = TempDir::new(test);
     let prefix = unique_prefix(test);
-    let file = dir.path().join("frame.pcd");
-    let cloud = cloud_io::PointCloud::unorganized(vec![PointXYZRGB::new(0.1, 0.2, 1.0, 7); points]);
-    cloud_io::pcd::write(&file, &cloud, cloud_io::pcd::Encoding::BinaryCompressed).unwrap();
+    let file = write_synthetic_cloud(
+        dir.path(),
+        "frame.pcd",
+        points,
+        cloud_io::pcd::Encoding::BinaryCompressed,
+    );
     write_configs(
         dir.path(),
         &prefix,
         points as u32,
-        &format!(
-            "source = {:?}\nrate_hz = 40.0\nloop = true",
-            file.display().to_string()
-        ),
+        &format!("{}\nrate_hz = 40.0\nloop = true", source_line(&file)),
     );
     (dir, prefix)
 }
 
 fn start_capture(dir: &Path) -> ChildGuard {
-    ChildGuard::spawn(
-        "autodidact-capture",
-        Command::new(bin("autodidact-capture"))
-            .arg("--config")
-            .arg(dir.join("capture.toml"))
-            .stdout(Stdio::null())
-            .stderr(Stdio::null()),
-    )
-    .unwrap()
+    spawn_capture(dir, &dir.join("capture.toml"), &[])
 }
 
-/// Runs `autodidact args…` with a watchdog; returns stdout.
+/// Runs `autodidact args…` with a watchdog; returns stdout. Output goes through files, not
+/// pipes, so a chatty command cannot block on a full pipe while we wait for it.
 fn autodidact(args: &[&str]) -> String {
+    let scratch = TempDir::new(&format!(
+        "cli_out_{}",
+        args.join("_").replace(['/', '.'], "")
+    ));
+    let (out, err) = (scratch.path().join("stdout"), scratch.path().join("stderr"));
     let mut child = ChildGuard::spawn(
         "autodidact",
         Command::new(bin("autodidact"))
             .args(args)
-            .stdout(Stdio::piped())
-            .stderr(Stdio::piped()),
+            .stdout(std::fs::File::create(&out).unwrap())
+            .stderr(std::fs::File::create(&err).unwrap()),
     )
     .unwrap();
     let status = child
         .wait_timeout(Duration::from_secs(120))
         .expect("autodidact finishes");
-    let out = child.into_inner().wait_with_output().unwrap();
     assert!(
         status.success(),
         "autodidact {args:?} failed: {}",
-        String::from_utf8_lossy(&out.stderr)
+        std::fs::read_to_string(&err).unwrap_or_default()
     );
-    String::from_utf8(out.stdout).unwrap()
+    std::fs::read_to_string(&out).unwrap()
 }
 
 fn json_lines(out: &str) -> Vec<serde_json::Value> {

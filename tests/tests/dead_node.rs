@@ -2,24 +2,37 @@
 //! removed, so its service can be used again.
 
 use std::path::Path;
-use std::process::{Command, Stdio};
 use std::time::Duration;
 
 use autodidact_tests::*;
-use shared_types::{CloudHeader, PointXYZRGB};
+use shared_types::CloudHeader;
 use transport::{CloudSubscriber, NodeLiveness, Recv, Transport};
 
 fn start_capture(dir: &Path, config: &Path, wait_for_subscribers: u32) -> ChildGuard {
-    ChildGuard::spawn(
-        "autodidact-capture",
-        Command::new(bin("autodidact-capture"))
-            .arg("--config")
-            .arg(config)
-            .args(["--wait-for-subscribers", &wait_for_subscribers.to_string()])
-            .stdout(Stdio::null())
-            .stderr(std::fs::File::create(dir.join("capture.log")).unwrap()),
+    spawn_capture(
+        dir,
+        config,
+        &["--wait-for-subscribers", &wait_for_subscribers.to_string()],
     )
-    .unwrap()
+}
+
+/// A looping 50 Hz replay of one synthetic file, under the test's own prefix.
+fn looping_system(test: &str) -> (TempDir, String, std::path::PathBuf) {
+    let dir = TempDir::new(test);
+    let prefix = unique_prefix(test);
+    let file = write_synthetic_cloud(dir.path(), "one.pcd", 500, cloud_io::pcd::Encoding::Binary);
+    let config = write_configs(
+        dir.path(),
+        &prefix,
+        1000,
+        &format!(
+            "{}
+rate_hz = 50.0
+loop = true",
+            source_line(&file)
+        ),
+    );
+    (dir, prefix, config)
 }
 
 fn first_cloud(t: &Transport) -> CloudHeader {
@@ -33,20 +46,7 @@ fn first_cloud(t: &Transport) -> CloudHeader {
 
 #[test]
 fn killed_publisher_is_detected_dead_and_its_resources_are_cleaned_up() {
-    let dir = TempDir::new("dead_node");
-    let prefix = unique_prefix("dead_node");
-    let file = dir.path().join("one.pcd");
-    let cloud = cloud_io::PointCloud::unorganized(vec![PointXYZRGB::new(0.0, 0.0, 1.0, 0); 500]);
-    cloud_io::pcd::write(&file, &cloud, cloud_io::pcd::Encoding::Binary).unwrap();
-    let config = write_configs(
-        dir.path(),
-        &prefix,
-        1000,
-        &format!(
-            "source = {:?}\nrate_hz = 50.0\nloop = true",
-            file.display().to_string()
-        ),
-    );
+    let (dir, prefix, config) = looping_system("dead_node");
     let t = Transport::open("test_watch", &transport_config(dir.path())).unwrap();
 
     let mut capture = start_capture(dir.path(), &config, 0);
@@ -88,20 +88,7 @@ fn killed_publisher_is_detected_dead_and_its_resources_are_cleaned_up() {
 
 #[test]
 fn a_new_node_cleans_up_after_a_crashed_one_at_start() {
-    let dir = TempDir::new("startup_cleanup");
-    let prefix = unique_prefix("startup_cleanup");
-    let file = dir.path().join("one.pcd");
-    let cloud = cloud_io::PointCloud::unorganized(vec![PointXYZRGB::new(0.0, 0.0, 1.0, 0); 100]);
-    cloud_io::pcd::write(&file, &cloud, cloud_io::pcd::Encoding::Ascii).unwrap();
-    let config = write_configs(
-        dir.path(),
-        &prefix,
-        1000,
-        &format!(
-            "source = {:?}\nrate_hz = 50.0\nloop = true",
-            file.display().to_string()
-        ),
-    );
+    let (dir, prefix, config) = looping_system("startup_cleanup");
     let mut capture = start_capture(dir.path(), &config, 0);
     {
         let t = Transport::open("test_probe", &transport_config(dir.path())).unwrap();
