@@ -16,7 +16,6 @@ use std::fmt::Debug;
 use std::mem::MaybeUninit;
 use std::time::{Duration, Instant};
 
-use iceoryx2::port::listener::Listener;
 use iceoryx2::port::notifier::Notifier;
 use iceoryx2::port::publisher::Publisher;
 use iceoryx2::port::subscriber::Subscriber;
@@ -28,7 +27,6 @@ use iceoryx2::sample_mut_uninit::SampleMutUninit;
 use iceoryx2::service::builder::publish_subscribe::PublishSubscribeOpenError;
 use iceoryx2::service::port_factory::PortFactory as _;
 use iceoryx2::service::port_factory::publish_subscribe::PortFactory;
-use iceoryx2::waitset::WaitSetRunResult;
 use shared_types::clock::monotonic_ns;
 use shared_types::msg::tracked::TrackedHeader;
 use shared_types::{CloudHeader, PointXYZRGB, StageId, ZeroCopySend};
@@ -36,8 +34,8 @@ use tracing::warn;
 
 use crate::error::TransportError;
 use crate::node::Transport;
-
-type Svc = ipc::Service;
+use crate::service::{Svc, io_err, open_event_service, service_name, svc_err};
+use crate::wakeup::{Recv, Wakeup};
 
 /// A user header that contains a [`CloudHeader`]: `CloudHeader` itself (`camera/points`) or
 /// a header that extends it (`perception/tracked`).
@@ -85,38 +83,6 @@ pub struct CloudPublisherOptions {
     pub max_points: Option<usize>,
 }
 
-fn service_name(name: &str) -> Result<ServiceName, TransportError> {
-    name.try_into().map_err(|e| TransportError::InvalidName {
-        what: "service name",
-        name: name.into(),
-        reason: format!("{e:?}"),
-    })
-}
-
-fn svc_err(
-    service: &str,
-    op: &'static str,
-) -> impl FnOnce(&dyn std::fmt::Display) -> TransportError {
-    let service = service.to_string();
-    move |e| TransportError::Service {
-        service,
-        op,
-        reason: e.to_string(),
-    }
-}
-
-fn io_err<E: std::fmt::Display>(
-    service: &str,
-    op: &'static str,
-) -> impl FnOnce(E) -> TransportError {
-    let service = service.to_string();
-    move |e| TransportError::Io {
-        service,
-        op,
-        reason: e.to_string(),
-    }
-}
-
 /// Opens or creates a cloud service with the system's QoS. Every process goes through here,
 /// so creator and openers agree (iceoryx2 fixes QoS at creation).
 fn open_or_create_cloud_service<H: CloudUserHeader>(
@@ -143,19 +109,6 @@ fn open_or_create_cloud_service<H: CloudUserHeader>(
     builder
         .open_or_create()
         .map_err(|e| svc_err(name, "open or create the cloud service")(&e))
-}
-
-fn open_event_service(
-    transport: &Transport,
-    name: &str,
-) -> Result<iceoryx2::service::port_factory::event::PortFactory<Svc>, TransportError> {
-    let sname = service_name(name)?;
-    transport
-        .node()
-        .service_builder(&sname)
-        .event()
-        .open_or_create()
-        .map_err(|e| svc_err(name, "open or create the event service")(&e))
 }
 
 /// Publishes clouds on one service.
@@ -429,22 +382,11 @@ impl<H: CloudUserHeader> CloudSample<H> {
     }
 }
 
-/// Outcome of waiting for a cloud.
-#[derive(Debug)]
-pub enum Recv<T> {
-    Data(T),
-    /// Nothing arrived within the timeout.
-    Timeout,
-    /// SIGINT or SIGTERM: the process should shut down.
-    Terminated,
-}
-
 /// Receives clouds of one service.
 pub struct CloudSubscriber<H: CloudUserHeader = CloudHeader> {
     service: String,
     subscriber: Subscriber<Svc, [PointXYZRGB], H>,
-    listener: Listener<Svc>,
-    waitset: WaitSet<Svc>,
+    wakeup: Wakeup,
 }
 
 impl<H: CloudUserHeader> CloudSubscriber<H> {
@@ -483,19 +425,11 @@ impl<H: CloudUserHeader> CloudSubscriber<H> {
             .buffer_size(transport.config().clouds.subscriber_buffer as usize)
             .create()
             .map_err(|e| svc_err(service, "create a subscriber")(&e))?;
-        let listener = open_event_service(transport, service)?
-            .listener_builder()
-            .create()
-            .map_err(|e| svc_err(service, "create a listener")(&e))?;
-        let waitset = WaitSetBuilder::new()
-            .signal_handling_mode(SignalHandlingMode::HandleTerminationRequests)
-            .create::<Svc>()
-            .map_err(|e| svc_err(service, "create a waitset")(&format!("{e:?}")))?;
+        let wakeup = Wakeup::new(transport, service)?;
         Ok(Self {
             service: service.into(),
             subscriber,
-            listener,
-            waitset,
+            wakeup,
         })
     }
 
@@ -533,40 +467,7 @@ impl<H: CloudUserHeader> CloudSubscriber<H> {
 
     /// Sleeps on the WaitSet until a cloud arrives, `timeout` passes, or a termination signal.
     pub fn recv_timeout(&self, timeout: Duration) -> Result<Recv<CloudSample<H>>, TransportError> {
-        let deadline = Instant::now() + timeout;
-        loop {
-            // Drain before receiving: a notification for a cloud taken now must not wake the
-            // next wait (the WaitSet fires while the listener holds events).
-            self.listener
-                .try_wait(|_| {})
-                .map_err(io_err(&self.service, "drain the listener"))?;
-            if let Some(s) = self.try_recv()? {
-                return Ok(Recv::Data(s));
-            }
-            let now = Instant::now();
-            if now >= deadline {
-                return Ok(Recv::Timeout);
-            }
-            let guard = self
-                .waitset
-                .attach_notification(&self.listener)
-                .map_err(|e| svc_err(&self.service, "attach to the waitset")(&format!("{e:?}")))?;
-            let result = self
-                .waitset
-                .wait_and_process_once_with_timeout(|_| CallbackProgression::Stop, deadline - now)
-                .map_err(|e| TransportError::Io {
-                    service: self.service.clone(),
-                    op: "wait",
-                    reason: format!("{e:?}"),
-                })?;
-            drop(guard);
-            match result {
-                WaitSetRunResult::TerminationRequest | WaitSetRunResult::Interrupt => {
-                    return Ok(Recv::Terminated);
-                }
-                _ => {}
-            }
-        }
+        self.wakeup.recv_with(timeout, || self.try_recv())
     }
 
     /// Receives clouds until `f` breaks, `idle_timeout` passes without a cloud (returns

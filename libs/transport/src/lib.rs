@@ -6,6 +6,8 @@
 //! * [`CloudPublisher`] / [`CloudSubscriber`]: point clouds in shared memory. The publisher
 //!   loans a sample, the producer fills it in place, `send` stamps and notifies; the
 //!   subscriber sleeps on a WaitSet (no polling) and drains its listener.
+//! * [`MessagePublisher`] / [`MessageSubscriber`]: the small fixed-size messages (grasp,
+//!   arm, supervisor), copied in and out, with the same waiting.
 //!
 //! Services are always opened through this crate, so every process asks for the same QoS
 //! (iceoryx2 fixes it at creation and refuses stricter openers).
@@ -32,14 +34,19 @@
 pub mod cloud;
 pub mod error;
 pub mod logging;
+pub mod message;
 pub mod node;
+mod service;
+pub mod wakeup;
 
 pub use cloud::{
     CloudLoan, CloudPublisher, CloudPublisherOptions, CloudReady, CloudSample, CloudSubscriber,
-    CloudUserHeader, Delivery, Recv, SendReport,
+    CloudUserHeader, Delivery, SendReport,
 };
 pub use error::TransportError;
+pub use message::{Message, MessagePublisher, MessageSubscriber, Received};
 pub use node::{
     CleanupReport, NodeInfo, NodeLiveness, ServiceEntry, Transport, default_config_dir,
     iceoryx2_config, list_nodes, list_services, load_config,
 };
+pub use wakeup::Recv;

@@ -81,8 +81,7 @@ fn run(args: Args) -> Result<(), Box<dyn std::error::Error + Send + Sync>> {
             .unwrap_or(std::path::Path::new("."))
             .join("transport.toml")
     });
-    let transport_cfg = transport::load_config(&transport_file, args.prefix.as_deref())?;
-    let transport = Transport::open("capture", &transport_cfg)?;
+    let transport = Transport::from_file("capture", &transport_file, args.prefix.as_deref())?;
 
     let replay = &cfg.replay;
     let pacing = match replay.rate_hz {
