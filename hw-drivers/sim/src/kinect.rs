@@ -119,7 +119,7 @@ impl KinectConfig {
 
 /// Raw 11-bit disparity of a depth (m), [`RAW_NO_DATA`] outside what the fit can express.
 pub fn depth_to_raw(z_m: f64) -> u16 {
-    if !(z_m > 0.0) {
+    if z_m.is_nan() || z_m <= 0.0 {
         return RAW_NO_DATA;
     }
     let raw = ((DISPARITY_A - 1.0 / z_m) / DISPARITY_B).round();

@@ -105,7 +105,7 @@ pub fn rasterize(intr: &Intrinsics, instances: &[MeshInstance<'_>]) -> DepthImag
             };
             let n = (b - a).cross(&(c - a));
             let len = n.norm();
-            if !(len > 0.0) {
+            if len.is_nan() || len <= 0.0 {
                 continue; // degenerate
             }
             let mut n = n / len;
@@ -174,7 +174,7 @@ fn draw_triangle(
         inv_z[i] = 1.0 / tri[i].z;
     }
     let area = edge(s[0], s[1], s[2]);
-    if !(area.abs() > 1e-12) {
+    if area.is_nan() || area.abs() <= 1e-12 {
         return; // seen edge-on
     }
     let (w, h) = (intr.width as f32, intr.height as f32);
