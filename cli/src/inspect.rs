@@ -141,6 +141,9 @@ pub fn hz(t: &Transport, service: &str, opts: &HzOptions) -> Result<HzSummary, S
         Some(PayloadKind::Cloud {
             header: "TrackedHeader",
         }) => hz_typed::<TrackedHeader>(t, service, opts),
+        Some(PayloadKind::Labels { header }) => Err(format!(
+            "{service}: carries label images ({header}), not clouds; hz measures cloud services"
+        )),
         Some(PayloadKind::Message { payload }) => Err(format!(
             "{service}: carries {payload} messages, not clouds; hz measures cloud services"
         )),

@@ -10,6 +10,7 @@
 //! | `grasp/pose` | [`msg::grasp::GraspResult`] | [`msg::grasp`] |
 //! | `arm/goal`, `arm/state` | [`msg::arm::ArmGoal`], [`msg::arm::ArmState`] | [`msg::arm`] |
 //! | `supervisor/state` | [`msg::supervisor::SupervisorState`] | [`msg::supervisor`] |
+//! | `sim/truth` | `[u16]` labels + [`msg::truth::TruthHeader`] | [`msg::truth`] |
 
 pub mod clock;
 pub mod config;

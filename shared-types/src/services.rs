@@ -13,12 +13,16 @@ pub const GRASP_POSE: &str = "grasp/pose";
 pub const ARM_GOAL: &str = "arm/goal";
 pub const ARM_STATE: &str = "arm/state";
 pub const SUPERVISOR_STATE: &str = "supervisor/state";
+/// Simulation only: true labels per pixel and true object poses beside each frame.
+pub const SIM_TRUTH: &str = "sim/truth";
 
 /// How a service's payload is shaped.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum PayloadKind {
     /// `[PointXYZRGB]` slice with the named user header.
     Cloud { header: &'static str },
+    /// `[u16]` label image with the named user header.
+    Labels { header: &'static str },
     /// One fixed-size message of the named type.
     Message { payload: &'static str },
 }
@@ -87,6 +91,14 @@ pub const ALL: &[ServiceInfo] = &[
         },
         producer: StageId::Supervisor,
         description: "scheduler state machine phase and view count",
+    },
+    ServiceInfo {
+        name: SIM_TRUTH,
+        payload: PayloadKind::Labels {
+            header: "TruthHeader",
+        },
+        producer: StageId::Capture,
+        description: "simulation ground truth: label per pixel and true object poses",
     },
 ];
 

@@ -33,6 +33,7 @@
 
 pub mod cloud;
 pub mod error;
+pub mod labels;
 pub mod logging;
 pub mod message;
 pub mod node;
@@ -44,6 +45,7 @@ pub use cloud::{
     CloudUserHeader, Delivery, SendReport,
 };
 pub use error::TransportError;
+pub use labels::{LabelPublisher, LabelSample, LabelSubscriber};
 pub use message::{Message, MessagePublisher, MessageSubscriber, Received};
 pub use node::{
     CleanupReport, NodeInfo, NodeLiveness, ServiceEntry, Transport, default_config_dir,

@@ -78,3 +78,40 @@ fn message_subscriber_of_another_type_is_refused() {
         "{err}"
     );
 }
+
+#[test]
+fn label_image_arrives_with_its_truth_header_and_a_wrong_layout_is_refused() {
+    use shared_types::msg::truth::{TruthHeader, TruthObject};
+    use transport::{LabelPublisher, LabelSubscriber};
+    let t = Transport::open("sim", &config("labels")).unwrap();
+    let mut publisher = LabelPublisher::new(&t, "sim/truth", 64 * 48).unwrap();
+    let sub = LabelSubscriber::new(&t, "sim/truth", Duration::from_secs(1)).unwrap();
+    let mut header = TruthHeader::new(9, 0, 64, 48);
+    header.push(TruthObject {
+        label: 1,
+        held: 1,
+        ..Default::default()
+    });
+    let labels: Vec<u16> = (0..64 * 48).map(|i| (i % 3) as u16).collect();
+    publisher.publish(header, &labels).unwrap();
+    let Recv::Data(got) = sub.recv_timeout(Duration::from_secs(5)).unwrap() else {
+        panic!("no labels");
+    };
+    assert_eq!(got.header().cloud_sequence, 9);
+    assert_eq!(got.header().objects()[0].held, 1);
+    assert_eq!(got.labels(), &labels[..]);
+    let err = publisher
+        .publish(TruthHeader::new(9, 0, 10, 10), &labels[..50])
+        .unwrap_err();
+    assert!(
+        err.to_string().contains("10×10 labels, payload has 50"),
+        "{err}"
+    );
+    let err = publisher
+        .publish(header, &vec![0; 64 * 48 + 1])
+        .unwrap_err();
+    assert!(
+        matches!(err, TransportError::CapacityExceeded { .. }),
+        "{err}"
+    );
+}

@@ -13,6 +13,7 @@ pub mod arm;
 pub mod grasp;
 pub mod supervisor;
 pub mod tracked;
+pub mod truth;
 
 /// Where a message came from: the cloud it was computed from, and the stages it passed.
 #[derive(Debug, Default, Clone, Copy, PartialEq, Eq, ZeroCopySend)]
