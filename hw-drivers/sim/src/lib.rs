@@ -7,6 +7,7 @@
 //! | [`kinect`] | camera parameters and the Kinect v1 depth error model |
 //! | [`rasterize`] | z-buffer rendering of triangles into a depth / label / normal image |
 //! | [`render`] | one simulated Kinect frame: visibility, projector shadow, noise → organized cloud |
+//! | [`truth`] | a scene rendered at given poses, true labels, true meshes in the base frame |
 //! | [`world`] | object poses over time, the gripper, whether a grasp holds, release and fall |
 
 pub mod kinect;
@@ -14,4 +15,5 @@ pub mod primitives;
 pub mod rasterize;
 pub mod render;
 pub mod scene;
+pub mod truth;
 pub mod world;
