@@ -80,9 +80,9 @@ impl Drop for TempDir {
     }
 }
 
-/// Writes `transport.toml` (shipped iceoryx2 config, `max_points`) and `capture.toml` (the
-/// given `[replay]` body) into `dir`; returns the capture config path.
-pub fn write_configs(dir: &Path, prefix: &str, max_points: u32, replay: &str) -> PathBuf {
+/// Writes `transport.toml` (shipped iceoryx2 config, `max_points`) and `capture.toml` (given
+/// whole) into `dir`; returns the capture config path.
+pub fn write_configs(dir: &Path, prefix: &str, max_points: u32, capture_toml: &str) -> PathBuf {
     let iox = repo_config_dir().join("iceoryx2.toml");
     std::fs::write(
         dir.join("transport.toml"),
@@ -93,12 +93,13 @@ pub fn write_configs(dir: &Path, prefix: &str, max_points: u32, replay: &str) ->
     )
     .expect("write transport.toml");
     let capture = dir.join("capture.toml");
-    std::fs::write(
-        &capture,
-        format!("backend = \"replay\"\n[replay]\n{replay}\n"),
-    )
-    .expect("write capture.toml");
+    std::fs::write(&capture, capture_toml).expect("write capture.toml");
     capture
+}
+
+/// A replay `capture.toml`: top-level keys (pacing) and the `[replay]` section.
+pub fn replay_toml(top: &str, replay: &str) -> String {
+    format!("backend = \"replay\"\n{top}\n[replay]\n{replay}\n")
 }
 
 /// The transport config of a test's `transport.toml`.
@@ -160,15 +161,15 @@ pub fn capture_log(dir: &Path) -> String {
     std::fs::read_to_string(dir.join("capture.log")).unwrap_or_default()
 }
 
-/// Runs capture with a `[replay]` body that must fail; returns its log.
+/// Runs capture with a `capture.toml` that must fail; returns its log.
 pub fn capture_failure(
     test: &str,
     max_points: u32,
-    replay: impl FnOnce(&Path) -> String,
+    capture_toml: impl FnOnce(&Path) -> String,
 ) -> String {
     let dir = TempDir::new(test);
     let prefix = unique_prefix(test);
-    let body = replay(dir.path());
+    let body = capture_toml(dir.path());
     let config = write_configs(dir.path(), &prefix, max_points, &body);
     let mut capture = spawn_capture(dir.path(), &config, &[]);
     let status = capture

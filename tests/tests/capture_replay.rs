@@ -23,9 +23,12 @@ fn replay_three(
         dir.path(),
         &prefix,
         307_200,
-        &format!(
-            "source = {:?}\nloop = true\nmax_frames = 3\nwait_for_subscribers = 1\ninput_frame = \"{input_frame}\"",
-            file.display().to_string()
+        &replay_toml(
+            "max_frames = 3\nwait_for_subscribers = 1",
+            &format!(
+                "{}\nloop = true\ninput_frame = \"{input_frame}\"",
+                source_line(file)
+            ),
         ),
     );
     // As fast as the subscriber takes them: lossless, nothing skipped.
@@ -122,12 +125,15 @@ fn camera_frame_replay_arrives_in_the_base_frame() {
 #[test]
 fn capture_refuses_a_cloud_above_the_capacity_and_says_so() {
     let log = capture_failure("oversize_capture", 1000, |dir| {
-        source_line(&write_synthetic_cloud(
-            dir,
-            "synthetic.pcd",
-            2000,
-            Encoding::Binary,
-        ))
+        replay_toml(
+            "",
+            &source_line(&write_synthetic_cloud(
+                dir,
+                "synthetic.pcd",
+                2000,
+                Encoding::Binary,
+            )),
+        )
     });
     assert!(
         log.contains("synthetic.pcd: 2000 points exceed the cloud capacity of 1000"),
@@ -138,10 +144,10 @@ fn capture_refuses_a_cloud_above_the_capacity_and_says_so() {
 #[test]
 fn capture_refuses_a_bad_config_naming_file_and_key() {
     let log = capture_failure("bad_config", 1000, |_| {
-        "source = \"x.pcd\"\nrate_hz = -3.0".into()
+        replay_toml("rate_hz = -3.0", "source = \"x.pcd\"")
     });
     assert!(
-        log.contains("capture.toml: replay.rate_hz = -3.0: must be in [0.01, 1000]"),
+        log.contains("capture.toml: rate_hz = -3.0: must be in [0.01, 1000]"),
         "{log}"
     );
 }
@@ -149,7 +155,7 @@ fn capture_refuses_a_bad_config_naming_file_and_key() {
 #[test]
 fn capture_reports_a_missing_replay_source() {
     let log = capture_failure("missing_source", 1000, |_| {
-        "source = \"nothing/*.pcd\"".into()
+        replay_toml("", "source = \"nothing/*.pcd\"")
     });
     assert!(
         log.contains("nothing/*.pcd: matches no .pcd or .ply file"),

@@ -19,7 +19,10 @@ fn synthetic_system(test: &str, points: usize) -> (TempDir, String) {
         dir.path(),
         &prefix,
         points as u32,
-        &format!("{}\nrate_hz = 40.0\nloop = true", source_line(&file)),
+        &replay_toml(
+            "rate_hz = 40.0",
+            &format!("{}\nloop = true", source_line(&file)),
+        ),
     );
     (dir, prefix)
 }

@@ -25,11 +25,9 @@ fn looping_system(test: &str) -> (TempDir, String, std::path::PathBuf) {
         dir.path(),
         &prefix,
         1000,
-        &format!(
-            "{}
-rate_hz = 50.0
-loop = true",
-            source_line(&file)
+        &replay_toml(
+            "rate_hz = 50.0",
+            &format!("{}\nloop = true", source_line(&file)),
         ),
     );
     (dir, prefix, config)

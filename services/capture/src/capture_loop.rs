@@ -13,7 +13,7 @@ use tracing::{debug, info};
 use crate::error::CaptureError;
 use crate::frame_transform::FrameTransform;
 use crate::pacing::{Pacing, Schedule};
-use crate::source::FrameSource;
+use crate::source::{FrameSource, FrameTruth};
 
 /// Where published clouds go.
 pub trait CloudSink {
@@ -28,6 +28,19 @@ pub trait CloudSink {
         points: usize,
         fill: &mut dyn FnMut(usize) -> PointXYZRGB,
     ) -> Result<u64, CaptureError>;
+}
+
+/// Where the ground truth of simulated frames goes.
+pub trait TruthSink {
+    /// Publishes the truth of the cloud sent as `cloud_sequence`.
+    fn publish_truth(
+        &mut self,
+        cloud_sequence: u64,
+        capture_stamp_ns: u64,
+        width: u32,
+        height: u32,
+        truth: &FrameTruth,
+    ) -> Result<(), CaptureError>;
 }
 
 /// Whether to go on after waiting.
@@ -77,11 +90,16 @@ fn viewpoint_pose(v: &cloud_io::Viewpoint) -> Isometry3<f32> {
 pub fn run_capture(
     source: &mut dyn FrameSource,
     sink: &mut dyn CloudSink,
+    mut truth_sink: Option<&mut dyn TruthSink>,
     waiter: &mut dyn Waiter,
     settings: &CaptureSettings,
 ) -> Result<CaptureStats, CaptureError> {
     info!(source = %source.describe(), pacing = ?settings.pacing, "capture starts");
-    let transform = settings.camera_in_base.map(FrameTransform::new);
+    // A source that renders in the base frame needs no extrinsics.
+    let transform = settings
+        .camera_in_base
+        .filter(|_| !source.in_base_frame())
+        .map(FrameTransform::new);
     let mut schedule = Schedule::new(settings.pacing);
     let mut stats = CaptureStats::default();
     while settings.max_frames.is_none_or(|max| stats.frames < max) {
@@ -125,6 +143,15 @@ pub fn run_capture(
             Some(t) => sink.publish(header, points.len(), &mut |i| t.apply(&points[i]))?,
             None => sink.publish(header, points.len(), &mut |i| points[i])?,
         };
+        if let (Some(truth), Some(truth_sink)) = (&frame.truth, truth_sink.as_deref_mut()) {
+            truth_sink.publish_truth(
+                sequence,
+                capture_stamp_ns,
+                cloud.width,
+                cloud.height,
+                truth,
+            )?;
+        }
         debug!(sequence, file = %frame.origin.display(), points = points.len(), "frame sent");
         stats.frames += 1;
         stats.points += points.len() as u64;
@@ -148,6 +175,7 @@ mod tests {
                 cloud: self.0.remove(0),
                 origin: PathBuf::from("mem.pcd"),
                 origin_stamp_ns: 77,
+                truth: None,
             }))
         }
         fn describe(&self) -> String {
@@ -214,6 +242,7 @@ mod tests {
         let stats = run_capture(
             &mut src,
             &mut sink,
+            None,
             &mut Record(vec![], None),
             &settings(Pacing::AsFastAsPossible, true),
         )
@@ -240,6 +269,7 @@ mod tests {
         run_capture(
             &mut src,
             &mut sink,
+            None,
             &mut Record(vec![], None),
             &settings(Pacing::AsFastAsPossible, false),
         )
@@ -263,6 +293,7 @@ mod tests {
         let err = run_capture(
             &mut src,
             &mut sink,
+            None,
             &mut Record(vec![], None),
             &settings(Pacing::AsFastAsPossible, false),
         )
@@ -285,6 +316,7 @@ mod tests {
         let stats = run_capture(
             &mut src,
             &mut sink,
+            None,
             &mut waiter,
             &settings(Pacing::Rate { hz: 20.0 }, false),
         )
@@ -304,7 +336,7 @@ mod tests {
         };
         let mut s = settings(Pacing::AsFastAsPossible, false);
         s.max_frames = Some(4);
-        let stats = run_capture(&mut src, &mut sink, &mut Record(vec![], None), &s).unwrap();
+        let stats = run_capture(&mut src, &mut sink, None, &mut Record(vec![], None), &s).unwrap();
         assert_eq!(stats.frames, 4);
         assert_eq!(sink.sent[3].1[0].z, 3.0);
     }

@@ -27,6 +27,10 @@ pub enum CaptureError {
     #[error("{file}: the cloud is empty")]
     Empty { file: PathBuf },
 
+    /// The simulator's scene file could not be loaded.
+    #[error("sim: {0}")]
+    Scene(Box<sim::scene::SceneError>),
+
     #[error(transparent)]
     Transport(#[from] transport::TransportError),
 }

@@ -3,8 +3,9 @@
 //!
 //! | module | job |
 //! |---|---|
-//! | [`source`] | the backend seam ([`source::FrameSource`]): replay now, Kinect and simulator later |
+//! | [`source`] | the backend seam ([`source::FrameSource`]): replay, simulator; the Kinect later |
 //! | [`replay`] | recorded PCD/PLY files from a file, folder or glob, in name order |
+//! | [`sim_source`] | the simulated Kinect rendering a scene, with ground truth |
 //! | [`frame_transform`] | camera frame → base frame with the configured extrinsics |
 //! | [`pacing`] | fixed rate on an absolute schedule, or as fast as subscribers take them |
 //! | [`capture_loop`] | frame → transform → publish, independent of IPC and clock |
@@ -16,7 +17,10 @@ pub mod frame_transform;
 pub mod pacing;
 pub mod publisher_sink;
 pub mod replay;
+pub mod sim_source;
 pub mod source;
 
-pub use capture_loop::{CaptureSettings, CaptureStats, CloudSink, Proceed, Waiter, run_capture};
+pub use capture_loop::{
+    CaptureSettings, CaptureStats, CloudSink, Proceed, TruthSink, Waiter, run_capture,
+};
 pub use error::CaptureError;

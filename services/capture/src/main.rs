@@ -7,14 +7,17 @@ use std::time::Duration;
 use capture::pacing::Pacing;
 use capture::publisher_sink::NodeWaiter;
 use capture::replay::ReplaySource;
+use capture::sim_source::SimSource;
+use capture::source::FrameSource;
 use capture::{CaptureSettings, run_capture};
 use clap::Parser;
 use shared_types::StageId;
-use shared_types::config::{self, CaptureConfig, InputFrame};
+use shared_types::config::{self, Backend, CaptureConfig, InputFrame};
 use tracing::{error, info};
-use transport::{CloudPublisher, CloudPublisherOptions, Delivery, Transport};
+use transport::{CloudPublisher, CloudPublisherOptions, Delivery, LabelPublisher, Transport};
 
-/// Publishes organized point clouds in the robot base frame on `camera/points`.
+/// Publishes organized point clouds in the robot base frame on `camera/points`, from
+/// recorded files (replay) or the simulated Kinect (sim).
 #[derive(Debug, Parser)]
 #[command(name = "autodidact-capture", version)]
 struct Args {
@@ -28,10 +31,13 @@ struct Args {
     /// iceoryx2 prefix, overriding transport.toml (isolates tests and parallel systems).
     #[arg(long)]
     prefix: Option<String>,
+    /// Simulate this scene file (switches to the sim backend).
+    #[arg(long, conflicts_with = "source")]
+    scene: Option<PathBuf>,
     /// Replay source (file, folder or glob), overriding replay.source.
     #[arg(long)]
     source: Option<PathBuf>,
-    /// Frames per second, overriding replay.rate_hz.
+    /// Frames per second, overriding rate_hz.
     #[arg(long, conflicts_with = "afap")]
     rate: Option<f64>,
     /// As fast as subscribers take the clouds (lossless, back-pressure).
@@ -70,6 +76,7 @@ fn run(args: Args) -> Result<(), Box<dyn std::error::Error + Send + Sync>> {
         .unwrap_or_else(|| transport::default_config_dir().join("capture.toml"));
     let mut cfg: CaptureConfig = config::load(&config_file)?;
     cfg.replay.source = config::resolve_relative(&config_file, &cfg.replay.source);
+    cfg.sim.scene = config::resolve_relative(&config_file, &cfg.sim.scene);
     apply_overrides(&mut cfg, &args);
     let mut v = config::Validator::default();
     config::Validate::validate(&cfg, &mut v);
@@ -83,8 +90,7 @@ fn run(args: Args) -> Result<(), Box<dyn std::error::Error + Send + Sync>> {
     });
     let transport = Transport::from_file("capture", &transport_file, args.prefix.as_deref())?;
 
-    let replay = &cfg.replay;
-    let pacing = match replay.rate_hz {
+    let pacing = match cfg.rate_hz {
         Some(hz) => Pacing::Rate { hz },
         None => Pacing::AsFastAsPossible,
     };
@@ -92,7 +98,7 @@ fn run(args: Args) -> Result<(), Box<dyn std::error::Error + Send + Sync>> {
         Pacing::Rate { .. } => Delivery::Latest,
         Pacing::AsFastAsPossible => Delivery::Lossless,
     };
-    let mut source = ReplaySource::open(&replay.source, replay.loop_playback)?;
+    let mut source = open_source(&cfg)?;
     let mut publisher = CloudPublisher::new(
         &transport,
         &cfg.service,
@@ -102,29 +108,36 @@ fn run(args: Args) -> Result<(), Box<dyn std::error::Error + Send + Sync>> {
             max_points: None,
         },
     )?;
+    let mut truth = match cfg.backend {
+        Backend::Sim if !cfg.sim.truth_service.is_empty() => Some(LabelPublisher::new(
+            &transport,
+            &cfg.sim.truth_service,
+            publisher.capacity(),
+        )?),
+        _ => None,
+    };
     // Lossless delivery only holds for subscribers already connected: without one, "as
     // fast as subscribers take them" would discard every frame.
     let wanted = match delivery {
-        Delivery::Lossless => replay.wait_for_subscribers.max(1),
-        Delivery::Latest => replay.wait_for_subscribers,
+        Delivery::Lossless => cfg.wait_for_subscribers.max(1),
+        Delivery::Latest => cfg.wait_for_subscribers,
     };
     if wanted > 0 {
         info!(service = %cfg.service, wanted, "waiting for subscribers");
-        let connected = publisher.wait_for_subscribers(
-            wanted as usize,
-            Duration::from_secs_f64(replay.wait_timeout_s),
-        )?;
+        let connected = publisher
+            .wait_for_subscribers(wanted as usize, Duration::from_secs_f64(cfg.wait_timeout_s))?;
         info!(connected, "subscribers connected");
     }
     let settings = CaptureSettings {
-        camera_in_base: (replay.input_frame == InputFrame::Camera)
+        camera_in_base: (cfg.replay.input_frame == InputFrame::Camera)
             .then(|| cfg.extrinsics.pose().to_isometry()),
         pacing,
-        max_frames: replay.max_frames,
+        max_frames: cfg.max_frames,
     };
     let stats = run_capture(
-        &mut source,
+        source.as_mut(),
         &mut publisher,
+        truth.as_mut().map(|t| t as &mut dyn capture::TruthSink),
         &mut NodeWaiter(&transport),
         &settings,
     )?;
@@ -138,29 +151,43 @@ fn run(args: Args) -> Result<(), Box<dyn std::error::Error + Send + Sync>> {
     Ok(())
 }
 
+/// The configured backend.
+fn open_source(cfg: &CaptureConfig) -> Result<Box<dyn FrameSource>, capture::CaptureError> {
+    Ok(match cfg.backend {
+        Backend::Replay => Box::new(ReplaySource::open(
+            &cfg.replay.source,
+            cfg.replay.loop_playback,
+        )?),
+        Backend::Sim => Box::new(SimSource::open(&cfg.sim.scene, cfg.sim.seed)?),
+    })
+}
+
 fn apply_overrides(cfg: &mut CaptureConfig, args: &Args) {
-    let r = &mut cfg.replay;
     if let Some(s) = &args.source {
-        r.source = s.clone();
+        cfg.replay.source = s.clone();
     }
     if let Some(hz) = args.rate {
-        r.rate_hz = Some(hz);
+        cfg.rate_hz = Some(hz);
     }
     if args.afap {
-        r.rate_hz = None;
+        cfg.rate_hz = None;
     }
     if args.loop_playback {
-        r.loop_playback = true;
+        cfg.replay.loop_playback = true;
     }
     if let Some(n) = args.max_frames {
-        r.max_frames = Some(n);
+        cfg.max_frames = Some(n);
     }
     if let Some(n) = args.wait_for_subscribers {
-        r.wait_for_subscribers = n;
+        cfg.wait_for_subscribers = n;
     }
     match args.input_frame.as_deref() {
-        Some("camera") => r.input_frame = InputFrame::Camera,
-        Some("base") => r.input_frame = InputFrame::Base,
+        Some("camera") => cfg.replay.input_frame = InputFrame::Camera,
+        Some("base") => cfg.replay.input_frame = InputFrame::Base,
         _ => {}
+    }
+    if let Some(scene) = &args.scene {
+        cfg.backend = Backend::Sim;
+        cfg.sim.scene = scene.clone();
     }
 }

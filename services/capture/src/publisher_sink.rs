@@ -3,11 +3,13 @@
 use std::time::Duration;
 
 use shared_types::clock::monotonic_ns;
+use shared_types::msg::truth::TruthHeader;
 use shared_types::{CloudHeader, PointXYZRGB};
-use transport::{CloudPublisher, Transport};
+use transport::{CloudPublisher, LabelPublisher, Transport};
 
-use crate::capture_loop::{CloudSink, Proceed, Waiter};
+use crate::capture_loop::{CloudSink, Proceed, TruthSink, Waiter};
 use crate::error::CaptureError;
+use crate::source::FrameTruth;
 
 impl CloudSink for CloudPublisher<CloudHeader> {
     fn capacity(&self) -> usize {
@@ -40,5 +42,23 @@ impl Waiter for NodeWaiter<'_> {
         } else {
             Proceed::Stop
         }
+    }
+}
+
+impl TruthSink for LabelPublisher {
+    fn publish_truth(
+        &mut self,
+        cloud_sequence: u64,
+        capture_stamp_ns: u64,
+        width: u32,
+        height: u32,
+        truth: &FrameTruth,
+    ) -> Result<(), CaptureError> {
+        let mut header = TruthHeader::new(cloud_sequence, capture_stamp_ns, width, height);
+        for object in &truth.objects {
+            header.push(*object);
+        }
+        self.publish(header, &truth.labels)?;
+        Ok(())
     }
 }

@@ -171,6 +171,7 @@ impl FrameSource for ReplaySource {
             origin_stamp_ns: origin_stamp_from_name(&file),
             cloud,
             origin: file,
+            truth: None,
         }))
     }
 

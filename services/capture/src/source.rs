@@ -6,6 +6,7 @@
 use std::path::PathBuf;
 
 use cloud_io::PointCloud;
+use shared_types::msg::truth::TruthObject;
 
 use crate::error::CaptureError;
 
@@ -18,6 +19,17 @@ pub struct Frame {
     pub origin: PathBuf,
     /// When the data was recorded (Unix ns), 0 if unknown.
     pub origin_stamp_ns: u64,
+    /// What a simulator knows about the frame; `None` for real data.
+    pub truth: Option<FrameTruth>,
+}
+
+/// Ground truth of a simulated frame.
+#[derive(Debug, Clone, PartialEq)]
+pub struct FrameTruth {
+    /// One label per pixel, row-major: k on object k's valid points, 0 elsewhere.
+    pub labels: Vec<u16>,
+    /// Every object's true pose.
+    pub objects: Vec<TruthObject>,
 }
 
 /// A source of frames.
@@ -27,4 +39,10 @@ pub trait FrameSource {
 
     /// What the source is, for logs (`replay of 6 files from …`).
     fn describe(&self) -> String;
+
+    /// Whether the points are already in the robot base frame (a simulator renders them
+    /// there); otherwise the capture loop applies the configured extrinsics.
+    fn in_base_frame(&self) -> bool {
+        false
+    }
 }

@@ -1,4 +1,7 @@
 //! `config/capture.toml`: the capture process (thesis 1.1) and its backends.
+//!
+//! Top-level keys say how frames are paced and delivered, whatever the backend; `[replay]`
+//! and `[sim]` configure one backend each.
 
 use std::path::PathBuf;
 
@@ -10,15 +13,31 @@ use crate::pose::Pose;
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct CaptureConfig {
-    /// Where clouds come from. Only `replay` exists so far; `kinect` and `sim` join with
-    /// their drivers.
+    /// Where clouds come from.
     pub backend: Backend,
     /// Service to publish on.
     #[serde(default = "default_service")]
     pub service: String,
+    /// Frames per second. Absent: as fast as subscribers take them (lossless,
+    /// back-pressure), for the simulator as fast as it renders.
+    #[serde(default = "default_rate")]
+    pub rate_hz: Option<f64>,
+    /// Stop after this many frames (absent: at the end of the source, or never).
+    #[serde(default)]
+    pub max_frames: Option<u64>,
+    /// Subscribers that must be connected before the first frame is sent, so a consumer
+    /// started at the same time does not miss the start.
+    #[serde(default)]
+    pub wait_for_subscribers: u32,
+    /// Give up waiting for subscribers after this long (s).
+    #[serde(default = "default_wait_timeout")]
+    pub wait_timeout_s: f64,
     #[serde(default)]
     pub replay: ReplayConfig,
-    /// Pose of the camera's optical frame in the robot base frame.
+    #[serde(default)]
+    pub sim: SimConfig,
+    /// Replay only: pose of the camera's optical frame in the robot base frame (the
+    /// simulator takes its camera from the scene).
     #[serde(default)]
     pub extrinsics: Extrinsics,
 }
@@ -27,32 +46,33 @@ fn default_service() -> String {
     crate::services::CAMERA_POINTS.to_string()
 }
 
+fn default_rate() -> Option<f64> {
+    Some(30.0)
+}
+
+fn default_wait_timeout() -> f64 {
+    30.0
+}
+
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum Backend {
-    /// Recorded PCD files.
+    /// Recorded PCD/PLY files.
     Replay,
+    /// The simulated Kinect rendering a scene file.
+    Sim,
 }
 
-/// Replay of recorded PCD files.
+/// Replay of recorded files.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct ReplayConfig {
-    /// A PCD file, a folder (its `*.pcd` files in name order) or a glob pattern
-    /// (`data/*.pcd`, matches in name order). Relative to the config file.
+    /// A PCD/PLY file, a folder (its files in name order) or a glob pattern (`data/*.pcd`,
+    /// matches in name order). Relative to the config file.
     pub source: PathBuf,
-    /// Frames per second. Absent: as fast as subscribers take them (lossless, back-pressure).
-    pub rate_hz: Option<f64>,
     /// Start again after the last file.
     #[serde(rename = "loop")]
     pub loop_playback: bool,
-    /// Stop after this many frames (absent: after the last file, or never when looping).
-    pub max_frames: Option<u64>,
-    /// Subscribers that must be connected before the first frame is sent, so a consumer
-    /// started at the same time does not miss the start.
-    pub wait_for_subscribers: u32,
-    /// Give up waiting for subscribers after this long (s).
-    pub wait_timeout_s: f64,
     /// Frame the files' points are in. `camera`: transformed into the base frame with
     /// `extrinsics`. `base`: published as they are.
     pub input_frame: InputFrame,
@@ -62,12 +82,30 @@ impl Default for ReplayConfig {
     fn default() -> Self {
         Self {
             source: PathBuf::new(),
-            rate_hz: Some(30.0),
             loop_playback: false,
-            max_frames: None,
-            wait_for_subscribers: 0,
-            wait_timeout_s: 30.0,
             input_frame: InputFrame::Camera,
+        }
+    }
+}
+
+/// The simulated Kinect.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct SimConfig {
+    /// Scene file (`config/scenes/*.toml`), relative to the config file.
+    pub scene: PathBuf,
+    /// Noise seed, overriding the scene's.
+    pub seed: Option<u64>,
+    /// Service for the ground truth published beside each frame; empty: none.
+    pub truth_service: String,
+}
+
+impl Default for SimConfig {
+    fn default() -> Self {
+        Self {
+            scene: PathBuf::new(),
+            seed: None,
+            truth_service: crate::services::SIM_TRUTH.to_string(),
         }
     }
 }
@@ -114,24 +152,28 @@ impl Validate for CaptureConfig {
         if self.service.is_empty() {
             v.problem("service", &self.service, "must not be empty");
         }
+        if let Some(rate) = self.rate_hz {
+            v.in_range("rate_hz", rate, 0.01, 1000.0);
+        }
+        if self.max_frames == Some(0) {
+            v.problem("max_frames", 0, "must be at least 1 (omit it for no limit)");
+        }
+        v.in_range("wait_for_subscribers", self.wait_for_subscribers, 0, 32);
+        v.in_range("wait_timeout_s", self.wait_timeout_s, 0.0, 3600.0);
         match self.backend {
             Backend::Replay => v.section("replay", |v| {
-                let r = &self.replay;
-                if r.source.as_os_str().is_empty() {
+                if self.replay.source.as_os_str().is_empty() {
                     v.problem(
                         "source",
-                        &r.source,
+                        &self.replay.source,
                         "a PCD file, folder or glob is required",
                     );
                 }
-                if let Some(rate) = r.rate_hz {
-                    v.in_range("rate_hz", rate, 0.01, 1000.0);
+            }),
+            Backend::Sim => v.section("sim", |v| {
+                if self.sim.scene.as_os_str().is_empty() {
+                    v.problem("scene", &self.sim.scene, "a scene file is required");
                 }
-                if r.max_frames == Some(0) {
-                    v.problem("max_frames", 0, "must be at least 1 (omit it for no limit)");
-                }
-                v.in_range("wait_for_subscribers", r.wait_for_subscribers, 0, 32);
-                v.in_range("wait_timeout_s", r.wait_timeout_s, 0.0, 3600.0);
             }),
         }
         v.section("extrinsics", |v| {
@@ -159,25 +201,38 @@ mod tests {
         )
         .unwrap();
         assert_eq!(c.service, "camera/points");
-        assert_eq!(c.replay.rate_hz, Some(30.0));
+        assert_eq!(c.rate_hz, Some(30.0));
         assert!(!c.replay.loop_playback);
         assert_eq!(c.replay.input_frame, InputFrame::Camera);
+        assert_eq!(c.sim.truth_service, "sim/truth");
     }
 
     #[test]
     fn nan_rate_and_infinite_extrinsics_are_refused() {
         let err = parse::<CaptureConfig>(
-            "backend = 'replay'\n[replay]\nsource = 'a.pcd'\nrate_hz = nan\n\
+            "backend = 'replay'\nrate_hz = nan\n[replay]\nsource = 'a.pcd'\n\
              [extrinsics]\ntranslation_m = [0.0, inf, 0.0]\n",
             Path::new("capture.toml"),
         )
         .unwrap_err()
         .to_string();
         assert!(
-            err.contains("replay.rate_hz = NaN: must be in [0.01, 1000]"),
+            err.contains("rate_hz = NaN: must be in [0.01, 1000]"),
             "{err}"
         );
         assert!(err.contains("extrinsics.translation_m"), "{err}");
+    }
+
+    #[test]
+    fn each_backend_requires_its_source() {
+        let err = parse::<CaptureConfig>("backend = 'sim'\n", Path::new("c.toml"))
+            .unwrap_err()
+            .to_string();
+        assert!(err.contains("sim.scene"), "{err}");
+        let err = parse::<CaptureConfig>("backend = 'replay'\n", Path::new("c.toml"))
+            .unwrap_err()
+            .to_string();
+        assert!(err.contains("replay.source"), "{err}");
     }
 
     #[test]
@@ -186,7 +241,7 @@ mod tests {
             .unwrap_err()
             .to_string();
         assert!(err.contains("backend"), "{err}");
-        assert!(err.contains("replay"), "{err}");
+        assert!(err.contains("replay") && err.contains("sim"), "{err}");
     }
 
     #[test]

@@ -12,13 +12,13 @@ use serde::de::DeserializeOwned;
 pub mod capture;
 pub mod transport;
 
-pub use capture::{CaptureConfig, Extrinsics, InputFrame, ReplayConfig};
+pub use capture::{Backend, CaptureConfig, Extrinsics, InputFrame, ReplayConfig, SimConfig};
 pub use transport::{CloudTransportConfig, TransportConfig};
 
 /// A config value that is wrong, with where and why.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Invalid {
-    /// Dotted key, e.g. `replay.rate_hz`.
+    /// Dotted key, e.g. `replay.source`.
     pub key: String,
     /// What the file holds, as written back in TOML-ish form.
     pub value: String,
