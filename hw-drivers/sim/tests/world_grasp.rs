@@ -799,3 +799,42 @@ fn bad_input_is_refused_with_the_value_named() {
         Isometry3::translation(0.5, 0.0, TOP)
     );
 }
+
+#[test]
+fn holds_a_can_and_a_mug_built_by_the_primitives() {
+    use sim::primitives::{cup, cylinder, mesh_properties};
+    let from_primitive = |mesh: TriangleMesh, x: f32| {
+        let props = mesh_properties(&mesh);
+        WorldObject {
+            name: "primitive".into(),
+            pose: Isometry3::translation(x, 0.0, TOP),
+            mass_kg: 0.3,
+            center_of_mass_m: props.center_of_mass_m,
+            mesh,
+        }
+    };
+    let can = from_primitive(cylinder(0.03, 0.12, 32).unwrap(), 0.3);
+    // The handle points along +x, out of the way of pads closing along y.
+    let mug = from_primitive(cup(0.03, 0.1, 0.003, true, 32).unwrap(), 0.7);
+    let mut w = world(vec![can, mug]);
+
+    for (index, x) in [(0, 0.3), (1, 0.7)] {
+        w.set_gripper(top_down(x, 0.0, TOP + 0.04, 0.0), PG70_MAX)
+            .unwrap();
+        let grasp = w.close_gripper().unwrap();
+        assert_eq!(grasp.object, index);
+        // 32 facets: the width across them lies between r·cos(π/32) and r, doubled.
+        let inscribed = 0.06 * (PI / 32.0).cos();
+        assert!(
+            grasp.width_m >= inscribed - 1e-5 && grasp.width_m <= 0.06 + 1e-5,
+            "{grasp:?}"
+        );
+        for c in grasp.contacts {
+            assert!(c.angle_deg < 360.0 / 32.0, "{c:?}");
+        }
+        assert_eq!(
+            w.open_gripper(PG70_MAX),
+            Ok(Release::Placed { object: index })
+        );
+    }
+}
