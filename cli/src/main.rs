@@ -4,6 +4,7 @@ mod bench_ipc;
 mod inspect;
 mod latency_stats;
 mod run_system;
+mod sim_cmd;
 
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -92,6 +93,11 @@ enum Cmd {
         #[arg(long)]
         json: bool,
     },
+    /// The simulator offline: render a frame, write the ground truth.
+    Sim {
+        #[command(subcommand)]
+        sim: SimCmd,
+    },
     /// Benchmarks.
     Bench {
         #[command(subcommand)]
@@ -100,7 +106,49 @@ enum Cmd {
 }
 
 #[derive(Debug, Subcommand)]
+enum SimCmd {
+    /// Render one simulated Kinect frame of a scene to a PCD file (robot base frame).
+    Render {
+        /// Scene file (config/scenes/*.toml).
+        #[arg(long)]
+        scene: PathBuf,
+        /// Output PCD file.
+        #[arg(long)]
+        out: PathBuf,
+        /// Add a `label` field: k on object k, 0 on the table and where there is no data.
+        #[arg(long)]
+        labels: bool,
+        /// Noise seed (default: the scene's).
+        #[arg(long)]
+        seed: Option<u64>,
+        /// PCD encoding.
+        #[arg(long, default_value = "binary_compressed", value_parser = ["ascii", "binary", "binary_compressed"])]
+        encoding: String,
+    },
+    /// Write the scene's true object meshes, at their poses in the base frame, to a PLY file.
+    Truth {
+        #[arg(long)]
+        scene: PathBuf,
+        #[arg(long)]
+        out: PathBuf,
+        /// ASCII PLY instead of binary.
+        #[arg(long)]
+        ascii: bool,
+    },
+}
+
+#[derive(Debug, Subcommand)]
 enum BenchCmd {
+    /// Time per simulated Kinect frame on one thread (render, shadow, noise).
+    Sim {
+        /// Scene (default: the Stanford bunny, 16k triangles, on a table).
+        #[arg(long)]
+        scene: Option<PathBuf>,
+        #[arg(long, default_value_t = 50)]
+        frames: usize,
+        #[arg(long)]
+        json: bool,
+    },
     /// Zero-copy shared memory against a Unix domain socket, two processes, same bytes.
     Ipc {
         /// Points per message (16 B each); 640×480 by default.
@@ -248,6 +296,60 @@ fn run(cli: Cli) -> Result<(), String> {
             }
             if !json {
                 bench_ipc::print_table(&reports);
+            }
+            Ok(())
+        }
+        Cmd::Sim {
+            sim:
+                SimCmd::Render {
+                    scene,
+                    out,
+                    labels,
+                    seed,
+                    encoding,
+                },
+        } => {
+            let encoding = match encoding.as_str() {
+                "ascii" => cloud_io::pcd::Encoding::Ascii,
+                "binary" => cloud_io::pcd::Encoding::Binary,
+                _ => cloud_io::pcd::Encoding::BinaryCompressed,
+            };
+            println!("{}", sim_cmd::render(&scene, &out, labels, seed, encoding)?);
+            Ok(())
+        }
+        Cmd::Sim {
+            sim: SimCmd::Truth { scene, out, ascii },
+        } => {
+            println!("{}", sim_cmd::truth(&scene, &out, ascii)?);
+            Ok(())
+        }
+        Cmd::Bench {
+            bench:
+                BenchCmd::Sim {
+                    scene,
+                    frames,
+                    json,
+                },
+        } => {
+            if frames == 0 {
+                return Err("--frames must be at least 1".into());
+            }
+            let scene = scene
+                .unwrap_or_else(|| transport::default_config_dir().join("scenes/table_bunny.toml"));
+            let r = sim_cmd::bench(&scene, frames)?;
+            if json {
+                println!("{}", serde_json::to_string(&r).map_err(|e| e.to_string())?);
+            } else {
+                println!(
+                    "{}: {} triangles, {} frames on one thread: {:.1} ms p50, {:.1} ms p99, {:.1} ms max per frame ({} valid points)",
+                    r.scene,
+                    r.triangles,
+                    r.frames,
+                    r.frame_p50_ms,
+                    r.frame_p99_ms,
+                    r.frame_max_ms,
+                    r.valid_points
+                );
             }
             Ok(())
         }

@@ -201,3 +201,72 @@ fn bench_ipc_prints_the_documented_json() {
         );
     }
 }
+
+#[test]
+fn sim_render_writes_a_labelled_base_frame_cloud_and_sim_truth_the_meshes() {
+    let dir = TempDir::new("cli_sim");
+    let scene_file = repo_config_dir().join("scenes/table_primitives.toml");
+    let scene = sim::scene::load_scene(&scene_file).unwrap();
+    let scene_arg = scene_file.to_str().unwrap();
+    let pcd = dir.path().join("frame.pcd");
+    autodidact(&[
+        "sim",
+        "render",
+        "--scene",
+        scene_arg,
+        "--out",
+        pcd.to_str().unwrap(),
+        "--labels",
+    ]);
+    let cloud = cloud_io::pcd::read(&pcd).unwrap();
+    assert_eq!((cloud.width, cloud.height), (640, 480));
+    let labels = cloud.labels.as_ref().expect("label field");
+    for o in &scene.objects {
+        assert!(
+            labels.iter().filter(|l| **l == u32::from(o.label)).count() > 300,
+            "{}",
+            o.name
+        );
+    }
+    // Base frame: the table top is horizontal at its height.
+    let table = cloud
+        .points
+        .iter()
+        .zip(labels)
+        .filter(|(p, l)| **l == 0 && p.is_finite() && (p.z - scene.table.top_z_m).abs() < 0.01)
+        .count();
+    assert!(table > 50_000, "{table}");
+
+    let ply = dir.path().join("truth.ply");
+    autodidact(&[
+        "sim",
+        "truth",
+        "--scene",
+        scene_arg,
+        "--out",
+        ply.to_str().unwrap(),
+    ]);
+    let mesh = cloud_io::read_mesh(&ply).unwrap();
+    let triangles: usize = scene.objects.iter().map(|o| o.mesh.triangles.len()).sum();
+    assert_eq!(mesh.triangles.len(), triangles);
+}
+
+#[test]
+fn sim_render_refuses_a_bad_scene_naming_it() {
+    let dir = TempDir::new("cli_sim_bad");
+    let scene = dir.path().join("bad.toml");
+    std::fs::write(
+        &scene,
+        "[[objects]]\nname = \"x\"\nprimitive = { kind = \"sphere\" }\nposition_m = [0.9, 0.0]\n",
+    )
+    .unwrap();
+    let out = Command::new(bin("autodidact"))
+        .args(["sim", "render", "--scene", scene.to_str().unwrap(), "--out"])
+        .arg(dir.path().join("x.pcd"))
+        .output()
+        .unwrap();
+    assert!(!out.status.success());
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("bad.toml") && err.contains("sphere"), "{err}");
+    assert!(!dir.path().join("x.pcd").exists());
+}
