@@ -31,6 +31,10 @@ pub enum CaptureError {
     #[error("sim: {0}")]
     Scene(Box<sim::scene::SceneError>),
 
+    /// The scene's objects could not be put into the world model (bad mass, inside-out mesh).
+    #[error("sim world: {0}")]
+    World(String),
+
     #[error(transparent)]
     Transport(#[from] transport::TransportError),
 }

@@ -1,17 +1,18 @@
 //! Simulator backend: the simulated Kinect renders the scene each frame, in the base frame,
 //! and hands the ground truth (labels per pixel, true poses) along.
 //!
-//! Object poses come from the scene until something moves them ([`SimSource::set_poses`]);
-//! the world model, driven by the emulated arm, does that in the closed loop.
+//! Object poses come from the world model ([`sim::world::World`]): they stay as the scene put
+//! them until the gripper (driven by the emulated arm in the closed loop, by tests today)
+//! grasps and moves them.
 
 use std::path::{Path, PathBuf};
 
-use nalgebra::Isometry3;
 use shared_types::Pose;
 use shared_types::msg::truth::TruthObject;
 use sim::render::KinectSim;
 use sim::scene::{Scene, load_scene};
-use sim::truth::{render_scene, scene_poses};
+use sim::truth::render_scene;
+use sim::world::World;
 
 use crate::error::CaptureError;
 use crate::source::{Frame, FrameSource, FrameTruth};
@@ -19,8 +20,7 @@ use crate::source::{Frame, FrameSource, FrameTruth};
 pub struct SimSource {
     scene: Scene,
     sensor: KinectSim,
-    poses: Vec<Isometry3<f32>>,
-    held: Option<usize>,
+    world: World,
     file: PathBuf,
 }
 
@@ -28,45 +28,50 @@ impl SimSource {
     /// Loads `scene_file`; `seed` overrides the scene's noise seed.
     pub fn open(scene_file: &Path, seed: Option<u64>) -> Result<Self, CaptureError> {
         let scene = load_scene(scene_file).map_err(|e| CaptureError::Scene(Box::new(e)))?;
-        Ok(Self::from_scene(scene, seed))
+        Self::from_scene(scene, seed)
     }
 
-    pub fn from_scene(scene: Scene, seed: Option<u64>) -> Self {
+    pub fn from_scene(scene: Scene, seed: Option<u64>) -> Result<Self, CaptureError> {
         let sensor = KinectSim::new(scene.camera.clone(), seed.unwrap_or(scene.seed));
-        Self {
-            poses: scene_poses(&scene),
+        let world = World::from_scene(&scene).map_err(|e| CaptureError::World(e.to_string()))?;
+        Ok(Self {
             file: scene.source.clone(),
             scene,
             sensor,
-            held: None,
-        }
+            world,
+        })
     }
 
     pub fn scene(&self) -> &Scene {
         &self.scene
     }
 
-    /// Moves the objects (base frame, label order); `held` is the index of the object in the
-    /// gripper, reported in the truth.
-    pub fn set_poses(&mut self, poses: Vec<Isometry3<f32>>, held: Option<usize>) {
-        self.poses = poses;
-        self.held = held;
+    pub fn world(&self) -> &World {
+        &self.world
+    }
+
+    /// The world, to move the gripper (and what it holds).
+    pub fn world_mut(&mut self) -> &mut World {
+        &mut self.world
     }
 }
 
 impl FrameSource for SimSource {
     fn next_frame(&mut self) -> Result<Option<Frame>, CaptureError> {
-        let frame = render_scene(&mut self.sensor, &self.scene, &self.poses);
+        let poses: Vec<_> = self.world.objects().iter().map(|o| o.pose).collect();
+        let frame = render_scene(&mut self.sensor, &self.scene, &poses);
+        let held = self.world.held();
         let objects = self
             .scene
             .objects
             .iter()
+            .zip(&poses)
             .enumerate()
-            .map(|(i, o)| TruthObject {
+            .map(|(i, (o, pose))| TruthObject {
                 label: u32::from(o.label),
-                held: u8::from(self.held == Some(i)),
+                held: u8::from(held == Some(i)),
                 reserved: [0; 3],
-                pose: Pose::from_isometry(&self.poses.get(i).copied().unwrap_or(o.pose)),
+                pose: Pose::from_isometry(pose),
             })
             .collect();
         Ok(Some(Frame {

@@ -104,6 +104,7 @@
 //! the winding tells a pad outside an object from one inside.
 
 mod contact;
+mod from_scene;
 mod model;
 mod settle;
 
@@ -114,6 +115,7 @@ use parry3d::shape::TriMesh;
 use thiserror::Error;
 
 pub use contact::{CONTACT_BAND_M, Contact, Grasp, GraspFailure, PAD_SAMPLES_X, PAD_SAMPLES_Z};
+pub use from_scene::SCENE_FLOOR_Z_M;
 pub use model::{ContactParams, GripperModel, TableSurface};
 pub use settle::{PLACE_TOLERANCE_M, Posture, Release, SUPPORT_BAND_M, UPRIGHT_LIMIT_DEG};
 
