@@ -64,6 +64,9 @@ enum Cmd {
         /// One JSON object per second instead of text.
         #[arg(long)]
         json: bool,
+        /// Simulate this scene (config/scenes/*.toml) instead of the configured backend.
+        #[arg(long)]
+        scene: Option<PathBuf>,
     },
     /// List live services and nodes.
     Services {
@@ -203,12 +206,14 @@ fn run(cli: Cli) -> Result<(), String> {
             target,
             duration,
             json,
+            scene,
         } => {
             let summary = run_system::run_system(&run_system::RunOptions {
                 config_dir: target.config_dir(),
                 prefix: target.prefix.clone(),
                 duration: duration.map(|d| secs(d, "--duration")).transpose()?,
                 json,
+                scene,
             })?;
             if !json {
                 println!(

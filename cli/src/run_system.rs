@@ -19,6 +19,8 @@ pub struct RunOptions {
     pub prefix: Option<String>,
     pub duration: Option<Duration>,
     pub json: bool,
+    /// Simulate this scene instead of the configured backend.
+    pub scene: Option<PathBuf>,
 }
 
 /// Starts the processes, prints `hz` of `camera/points` until `duration` or Ctrl-C, stops them.
@@ -32,6 +34,7 @@ pub fn run_system(opts: &RunOptions) -> Result<HzSummary, String> {
         &opts.config_dir.join("capture.toml"),
         &transport_file,
         &transport_cfg.prefix,
+        opts.scene.as_deref(),
     )?;
     let t = Transport::open("run", &transport_cfg).map_err(|e| e.to_string())?;
     let result = hz(
@@ -61,6 +64,7 @@ fn spawn_service(
     config: &Path,
     transport: &Path,
     prefix: &str,
+    scene: Option<&Path>,
 ) -> Result<ChildGuard, String> {
     let name = exe
         .file_name()
@@ -73,7 +77,13 @@ fn spawn_service(
             .arg(config)
             .arg("--transport")
             .arg(transport)
-            .args(["--prefix", prefix]),
+            .args(["--prefix", prefix])
+            .args(
+                scene
+                    .map(|s| [std::ffi::OsStr::new("--scene"), s.as_os_str()])
+                    .into_iter()
+                    .flatten(),
+            ),
     )
     .map_err(|e| e.to_string())
 }
