@@ -21,7 +21,7 @@ use serde::{Deserialize, Serialize};
 use shared_types::Pose;
 use shared_types::config::{Extrinsics, Validator};
 
-/// Raw-disparity fit of the hardware reference §3.3: Z[m] = 1 / (A − B·raw).
+/// Raw-disparity fit of the hardware reference §3.3: `Z [m] = 1 / (A − B·raw)`.
 pub const DISPARITY_A: f64 = 3.330_949_516_1;
 pub const DISPARITY_B: f64 = 0.003_071_101_6;
 /// Raw 2047 means "no data"; valid raw values are below it.

@@ -21,7 +21,7 @@ use transport::{CloudPublisher, CloudPublisherOptions, Delivery, LabelPublisher,
 #[derive(Debug, Parser)]
 #[command(name = "autodidact-capture", version)]
 struct Args {
-    /// Capture config (default: <config dir>/capture.toml; the config dir is
+    /// Capture config (default: CONFIG_DIR/capture.toml; CONFIG_DIR is
     /// $AUTODIDACT_CONFIG_DIR, ./config or /etc/autodidact).
     #[arg(long)]
     config: Option<PathBuf>,
