@@ -1,0 +1,2 @@
+//! The perception process (thesis 1.2.1–1.2.3, 1.2.6).
+pub mod voxel_grid;
