@@ -1,0 +1,2 @@
+//! Segmentation (thesis 1.2.2): what remains after preprocessing, split into objects.
+pub mod euclidean_clusters;
