@@ -89,8 +89,12 @@ impl ObjectList {
     }
 }
 
-/// `perception/tracked` user header: the tracked object's cloud (the payload, full
-/// resolution crop, "preprocessing 2" of thesis 1.2.6) and its track.
+/// `perception/tracked` user header: the tracked object's clouds and its track.
+///
+/// The payload holds two clouds back to back: first the full-resolution crop of the object
+/// from the raw frame ("preprocessing 2", thesis 1.2.6), `full_resolution_points` points,
+/// then the low-resolution (downsampled, smoothed) cluster the tracker followed,
+/// `low_resolution_points` points. `cloud.width` is their sum, `cloud.height` 1.
 #[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
 #[type_name("autodidact::TrackedHeader")]
 #[repr(C)]
@@ -103,6 +107,13 @@ pub struct TrackedHeader {
     pub object: ObjectSummary,
     /// Monotonic ns of the last frame the object was seen in.
     pub last_seen_ns: u64,
+    /// Points of the full-resolution crop (the first part of the payload).
+    pub full_resolution_points: u32,
+    /// Points of the low-resolution cluster (the rest of the payload).
+    pub low_resolution_points: u32,
+    /// The table plane in the base frame: `n · p + d = 0` as `[nx, ny, nz, d]`, `n` pointing
+    /// up; all zero when no table was found.
+    pub table_plane: [f32; 4],
 }
 
 impl Default for TrackedHeader {
@@ -113,6 +124,9 @@ impl Default for TrackedHeader {
             frames_tracked: 0,
             object: ObjectSummary::default(),
             last_seen_ns: 0,
+            full_resolution_points: 0,
+            low_resolution_points: 0,
+            table_plane: [0.0; 4],
         }
     }
 }
@@ -120,6 +134,14 @@ impl Default for TrackedHeader {
 impl TrackedHeader {
     pub fn status(&self) -> Option<TrackStatus> {
         TrackStatus::from_raw(self.status)
+    }
+
+    /// The payload split into (full resolution, low resolution); `None` if the counts do not
+    /// add up to the payload (a peer's bug).
+    pub fn split<'a, T>(&self, payload: &'a [T]) -> Option<(&'a [T], &'a [T])> {
+        let full = self.full_resolution_points as usize;
+        let low = self.low_resolution_points as usize;
+        (full.checked_add(low) == Some(payload.len())).then(|| payload.split_at(full))
     }
 }
 
@@ -139,6 +161,18 @@ mod tests {
         assert_eq!(l.as_slice().len(), MAX_OBJECTS);
         assert_eq!(l.dropped, 3);
         assert_eq!(l.as_slice()[5].point_count, 5);
+    }
+
+    #[test]
+    fn tracked_payload_splits_into_full_and_low_resolution() {
+        let h = TrackedHeader {
+            full_resolution_points: 3,
+            low_resolution_points: 2,
+            ..Default::default()
+        };
+        let payload = [1, 2, 3, 4, 5];
+        assert_eq!(h.split(&payload), Some((&payload[..3], &payload[3..])));
+        assert_eq!(h.split(&payload[..4]), None);
     }
 
     #[test]
