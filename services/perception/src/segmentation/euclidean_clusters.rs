@@ -96,7 +96,7 @@ pub fn euclidean_clusters(
         }
         out.push(summarise(grid, scratch.queue.clone()));
     }
-    out.sort_by(|a, b| b.members.len().cmp(&a.members.len()));
+    out.sort_by_key(|c| std::cmp::Reverse(c.members.len()));
 }
 
 fn summarise(grid: &VoxelGrid, members: Vec<u32>) -> Cluster {
