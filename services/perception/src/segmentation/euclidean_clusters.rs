@@ -6,7 +6,7 @@
 //! Clusters with fewer than `min_points` or more than `max_points` downsampled points are
 //! dropped (noise, or a remaining piece of table or wall); the rest are ordered largest first.
 //!
-//! The thesis assumes at least 3 cm between objects (its ref. [1]); the default tolerance of
+//! The thesis assumes at least 3 cm between objects (its ref. \[1\]); the default tolerance of
 //! 2 cm keeps such objects apart while bridging the gaps a Kinect leaves in one surface.
 
 use nalgebra::Point3;
