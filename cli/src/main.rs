@@ -1,9 +1,11 @@
 //! `autodidact`: starts the system, inspects it, benchmarks it.
 
 mod bench_ipc;
+mod bench_perception;
 mod inspect;
 mod latency_stats;
 mod run_system;
+mod segment_cmd;
 mod sim_cmd;
 
 use std::path::PathBuf;
@@ -96,6 +98,25 @@ enum Cmd {
         #[arg(long)]
         json: bool,
     },
+    /// Segment one point cloud file: the perception library offline.
+    Segment {
+        /// Input PCD (or PLY) file.
+        input: PathBuf,
+        /// Output PCD: the input's points and order, with a `label` per point (0: no object,
+        /// 1..k: the objects, largest first).
+        #[arg(long)]
+        out: PathBuf,
+        /// Perception config (default: built-in defaults).
+        #[arg(long)]
+        config: Option<PathBuf>,
+        /// Frame of the input: auto (identity VIEWPOINT = camera frame, else base frame),
+        /// camera (up found from the table unless the config gives extrinsics) or base.
+        #[arg(long, default_value = "auto", value_parser = ["auto", "camera", "base"])]
+        frame: String,
+        /// Print the objects and the time of each stage as JSON.
+        #[arg(long)]
+        json: bool,
+    },
     /// The simulator offline: render a frame, write the ground truth.
     Sim {
         #[command(subcommand)]
@@ -142,6 +163,19 @@ enum SimCmd {
 
 #[derive(Debug, Subcommand)]
 enum BenchCmd {
+    /// The perception chain per stage on a recorded 640×480 frame, beside PCL's tools.
+    Perception {
+        /// Input (default: the shared data's table_scene_mug_stereo_textured.pcd).
+        #[arg(long)]
+        input: Option<PathBuf>,
+        #[arg(long, default_value_t = 100)]
+        frames: usize,
+        /// Skip the PCL tools chain.
+        #[arg(long)]
+        no_pcl: bool,
+        #[arg(long)]
+        json: bool,
+    },
     /// Time per simulated Kinect frame on one thread (render, shadow, noise).
     Sim {
         /// Scene (default: the Stanford bunny, 16k triangles, on a table).
@@ -304,6 +338,24 @@ fn run(cli: Cli) -> Result<(), String> {
             }
             Ok(())
         }
+        Cmd::Segment {
+            input,
+            out,
+            config,
+            frame,
+            json,
+        } => {
+            let frame = match frame.as_str() {
+                "camera" => segment_cmd::FrameChoice::Camera,
+                "base" => segment_cmd::FrameChoice::Base,
+                _ => segment_cmd::FrameChoice::Auto,
+            };
+            println!(
+                "{}",
+                segment_cmd::segment(&input, &out, config.as_deref(), frame, json)?
+            );
+            Ok(())
+        }
         Cmd::Sim {
             sim:
                 SimCmd::Render {
@@ -326,6 +378,32 @@ fn run(cli: Cli) -> Result<(), String> {
             sim: SimCmd::Truth { scene, out, ascii },
         } => {
             println!("{}", sim_cmd::truth(&scene, &out, ascii)?);
+            Ok(())
+        }
+        Cmd::Bench {
+            bench:
+                BenchCmd::Perception {
+                    input,
+                    frames,
+                    no_pcl,
+                    json,
+                },
+        } => {
+            if frames == 0 {
+                return Err("--frames must be at least 1".into());
+            }
+            let input = input.unwrap_or_else(|| {
+                PathBuf::from(concat!(
+                    env!("CARGO_MANIFEST_DIR"),
+                    "/../../shared/data/table_scene_mug_stereo_textured.pcd"
+                ))
+            });
+            let r = bench_perception::run(&input, frames, !no_pcl)?;
+            if json {
+                println!("{}", serde_json::to_string(&r).map_err(|e| e.to_string())?);
+            } else {
+                bench_perception::print(&r);
+            }
             Ok(())
         }
         Cmd::Bench {

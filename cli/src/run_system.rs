@@ -1,8 +1,9 @@
 //! `autodidact run`: starts the system's processes and shows what flows.
 //!
-//! Today the system is the capture process (replaying the configured scene); later issues add
-//! perception, grasp, arm, supervisor and reconstruction here, each as its own process, the
-//! way systemd starts them on the robot.
+//! Today the system is the capture process (replaying the configured recordings, or the
+//! simulator with `--scene`) and the perception process; later issues add grasp, arm,
+//! supervisor and reconstruction here, each as its own process, the way systemd starts them
+//! on the robot.
 
 use std::path::{Path, PathBuf};
 use std::process::Command;
@@ -23,7 +24,8 @@ pub struct RunOptions {
     pub scene: Option<PathBuf>,
 }
 
-/// Starts the processes, prints `hz` of `camera/points` until `duration` or Ctrl-C, stops them.
+/// Starts the processes, prints `hz` of `camera/points` until `duration` or Ctrl-C (watch
+/// `autodidact hz perception/tracked` beside it), stops them.
 pub fn run_system(opts: &RunOptions) -> Result<HzSummary, String> {
     let transport_file = opts.config_dir.join("transport.toml");
     let transport_cfg = transport::load_config(&transport_file, opts.prefix.as_deref())
@@ -35,6 +37,14 @@ pub fn run_system(opts: &RunOptions) -> Result<HzSummary, String> {
         &transport_file,
         &transport_cfg.prefix,
         opts.scene.as_deref(),
+    )?;
+    let perception_exe = sibling_binary("autodidact-perception")?;
+    let mut perception = spawn_service(
+        &perception_exe,
+        &opts.config_dir.join("perception.toml"),
+        &transport_file,
+        &transport_cfg.prefix,
+        None,
     )?;
     let t = Transport::open("run", &transport_cfg).map_err(|e| e.to_string())?;
     let result = hz(
@@ -48,13 +58,17 @@ pub fn run_system(opts: &RunOptions) -> Result<HzSummary, String> {
             wait: Duration::from_secs(20),
         },
     );
-    if let Ok(Some(status)) = capture.try_wait()
-        && !status.success()
-    {
-        return Err(format!(
-            "autodidact-capture stopped: {status} (its error is above)"
-        ));
+    for (name, child) in [
+        ("autodidact-capture", &mut capture),
+        ("autodidact-perception", &mut perception),
+    ] {
+        if let Ok(Some(status)) = child.try_wait()
+            && !status.success()
+        {
+            return Err(format!("{name} stopped: {status} (its error is above)"));
+        }
     }
+    perception.terminate(Duration::from_secs(5));
     capture.terminate(Duration::from_secs(5));
     result
 }

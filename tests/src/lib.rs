@@ -80,8 +80,8 @@ impl Drop for TempDir {
     }
 }
 
-/// Writes `transport.toml` (shipped iceoryx2 config, `max_points`) and `capture.toml` (given
-/// whole) into `dir`; returns the capture config path.
+/// Writes `transport.toml` (shipped iceoryx2 config, `max_points`), `capture.toml` (given
+/// whole) and an empty `perception.toml` into `dir`; returns the capture config path.
 pub fn write_configs(dir: &Path, prefix: &str, max_points: u32, capture_toml: &str) -> PathBuf {
     let iox = repo_config_dir().join("iceoryx2.toml");
     std::fs::write(
@@ -94,6 +94,8 @@ pub fn write_configs(dir: &Path, prefix: &str, max_points: u32, capture_toml: &s
     .expect("write transport.toml");
     let capture = dir.join("capture.toml");
     std::fs::write(&capture, capture_toml).expect("write capture.toml");
+    // Perception with its defaults, for `autodidact run`.
+    std::fs::write(dir.join("perception.toml"), "").expect("write perception.toml");
     capture
 }
 

@@ -270,3 +270,54 @@ fn sim_render_refuses_a_bad_scene_naming_it() {
     assert!(err.contains("bad.toml") && err.contains("sphere"), "{err}");
     assert!(!dir.path().join("x.pcd").exists());
 }
+
+#[test]
+fn segment_labels_every_point_of_a_sensor_pcd_and_reports_objects_and_stage_times() {
+    let Some(input) = data_file("mosd/learn0.pcd") else {
+        return;
+    };
+    let dir = TempDir::new("cli_segment");
+    let out = dir.path().join("labels.pcd");
+    let json = autodidact(&[
+        "segment",
+        input.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+        "--json",
+    ]);
+    let v: serde_json::Value =
+        serde_json::from_str(&json).unwrap_or_else(|e| panic!("{e}: {json}"));
+    let objects = v["objects"].as_array().unwrap();
+    assert_eq!(objects.len(), 2, "{json}");
+    assert_eq!(objects[0]["label"], 1);
+    for key in ["centroid_m", "bbox_min_m", "bbox_max_m", "points"] {
+        assert!(!objects[0][key].is_null(), "{key}: {json}");
+    }
+    for stage in [
+        "downsample_ms",
+        "outliers_ms",
+        "smoothing_ms",
+        "plane_ms",
+        "clusters_ms",
+        "total_ms",
+    ] {
+        assert!(v["times_ms"][stage].as_f64().unwrap() >= 0.0, "{stage}");
+    }
+    let raw = cloud_io::pcd::read(&input).unwrap();
+    let labelled = cloud_io::pcd::read(&out).unwrap();
+    assert_eq!((labelled.width, labelled.height), (raw.width, raw.height));
+    assert!(
+        labelled
+            .points
+            .iter()
+            .zip(&raw.points)
+            .all(|(a, b)| a.bits_eq(b)),
+        "same points, same order"
+    );
+    let labels = labelled.labels.unwrap();
+    let first = labels.iter().filter(|l| **l == 1).count() as u64;
+    let second = labels.iter().filter(|l| **l == 2).count() as u64;
+    assert_eq!(first, objects[0]["points"].as_u64().unwrap());
+    assert!(first >= second && second > 0);
+    assert!(labels.iter().all(|l| *l <= 2));
+}

@@ -40,4 +40,8 @@ fn shipped_configs_load_and_validate() {
         shared_types::config::Extrinsics::default()
     );
     transport::load_config(&dir.join("transport.toml"), None).unwrap();
+    // The shipped perception config is the documented defaults.
+    let perception: perception::config::PerceptionConfig =
+        shared_types::config::load(&dir.join("perception.toml")).unwrap();
+    assert_eq!(perception, perception::config::PerceptionConfig::default());
 }

@@ -1,0 +1,138 @@
+//! `autodidact segment IN.pcd --out OUT.pcd`: the perception library on one file.
+//!
+//! OUT.pcd has IN's width × height and point order, and a `label` per point: 0 for every
+//! point that is not part of an object (invalid, table, wall, outlier, too small), 1..k for
+//! the k objects, largest first.
+
+use std::path::Path;
+
+use perception::config::PerceptionConfig;
+use perception::pipeline::{FrameInput, InputFrame, Object, Perception, StageTimes};
+use serde::Serialize;
+use shared_types::PointXYZRGB;
+
+/// Which frame IN is in.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum FrameChoice {
+    /// Identity VIEWPOINT (a sensor's own frame): camera; otherwise the base frame with the
+    /// sensor at the VIEWPOINT (as `autodidact sim render` writes).
+    Auto,
+    Camera,
+    Base,
+}
+
+#[derive(Debug, Serialize)]
+struct ObjectOut<'a> {
+    label: usize,
+    #[serde(flatten)]
+    object: &'a Object,
+}
+
+#[derive(Debug, Serialize)]
+struct Report<'a> {
+    input: String,
+    frame: &'static str,
+    objects: Vec<ObjectOut<'a>>,
+    /// Table plane in the working frame: [nx, ny, nz, d].
+    table: Option<[f32; 4]>,
+    times_ms: StageTimes,
+}
+
+/// Runs the chain on `input`, writes `output`; returns the JSON report or a text summary.
+pub fn segment(
+    input: &Path,
+    output: &Path,
+    config: Option<&Path>,
+    frame: FrameChoice,
+    json: bool,
+) -> Result<String, String> {
+    let config: PerceptionConfig = match config {
+        Some(f) => shared_types::config::load(f).map_err(|e| e.to_string())?,
+        None => PerceptionConfig::default(),
+    };
+    let mut cloud = cloud_io::read_cloud(input).map_err(|e| e.to_string())?;
+    let identity_viewpoint = cloud.viewpoint == cloud_io::Viewpoint::IDENTITY;
+    let in_camera = match frame {
+        FrameChoice::Camera => true,
+        FrameChoice::Base => false,
+        FrameChoice::Auto => identity_viewpoint,
+    };
+    // With configured extrinsics, camera-frame input is moved into the base frame first.
+    let base_points: Vec<PointXYZRGB>;
+    let (points, frame_used): (&[PointXYZRGB], InputFrame) = match (&config.extrinsics, in_camera) {
+        (Some(e), true) => {
+            let iso = e.pose().to_isometry();
+            base_points = cloud
+                .points
+                .iter()
+                .map(|p| {
+                    if p.is_finite() {
+                        let q = iso * nalgebra::Point3::new(p.x, p.y, p.z);
+                        PointXYZRGB::new(q.x, q.y, q.z, p.rgb)
+                    } else {
+                        *p
+                    }
+                })
+                .collect();
+            (&base_points, InputFrame::Base)
+        }
+        (None, true) => (&cloud.points, InputFrame::Camera),
+        (_, false) => (&cloud.points, InputFrame::Base),
+    };
+    let mut perception = Perception::new(config);
+    let result = perception
+        .segment(&FrameInput {
+            points,
+            width: cloud.width,
+            height: cloud.height,
+            frame: frame_used,
+        })
+        .map_err(|e| format!("{}: {e}", input.display()))?;
+    let mut labels = Vec::new();
+    perception.raw_labels(cloud.points.len(), &mut labels);
+    cloud.labels = Some(labels.iter().map(|&l| u32::from(l)).collect());
+    cloud_io::pcd::write(output, &cloud, cloud_io::pcd::Encoding::BinaryCompressed)
+        .map_err(|e| e.to_string())?;
+    let report = Report {
+        input: input.display().to_string(),
+        frame: match frame_used {
+            InputFrame::Camera => "camera (up from the table)",
+            InputFrame::Base => "base",
+        },
+        objects: result
+            .objects
+            .iter()
+            .enumerate()
+            .map(|(k, o)| ObjectOut {
+                label: k + 1,
+                object: o,
+            })
+            .collect(),
+        table: result
+            .table
+            .map(|p| [p.normal.x, p.normal.y, p.normal.z, p.d]),
+        times_ms: result.times,
+    };
+    if json {
+        return serde_json::to_string_pretty(&report).map_err(|e| e.to_string());
+    }
+    let mut text = format!(
+        "{}: {} objects ({}), {:.1} ms; labels written to {}",
+        report.input,
+        report.objects.len(),
+        report.frame,
+        result.times.total_ms,
+        output.display()
+    );
+    for o in &report.objects {
+        text.push_str(&format!(
+            "\n  {}: {} points, centroid [{:.3}, {:.3}, {:.3}] m",
+            o.label,
+            o.object.points,
+            o.object.centroid_m[0],
+            o.object.centroid_m[1],
+            o.object.centroid_m[2]
+        ));
+    }
+    Ok(text)
+}
