@@ -24,7 +24,6 @@ use iceoryx2::prelude::*;
 use iceoryx2::sample::Sample;
 use iceoryx2::sample_mut::SampleMut;
 use iceoryx2::sample_mut_uninit::SampleMutUninit;
-use iceoryx2::service::builder::publish_subscribe::PublishSubscribeOpenError;
 use iceoryx2::service::port_factory::PortFactory as _;
 use iceoryx2::service::port_factory::publish_subscribe::PortFactory;
 use shared_types::clock::monotonic_ns;
@@ -34,7 +33,7 @@ use tracing::warn;
 
 use crate::error::TransportError;
 use crate::node::Transport;
-use crate::service::{Svc, io_err, open_event_service, service_name, svc_err};
+use crate::service::{Svc, io_err, open_event_service, open_when_created, service_name, svc_err};
 use crate::wakeup::{Recv, Wakeup};
 
 /// A user header that contains a [`CloudHeader`]: `CloudHeader` itself (`camera/points`) or
@@ -398,28 +397,14 @@ impl<H: CloudUserHeader> CloudSubscriber<H> {
         wait: Duration,
     ) -> Result<Self, TransportError> {
         let sname = service_name(service)?;
-        let start = Instant::now();
-        let factory = loop {
-            let opened = transport
+        let factory = open_when_created(service, "open the cloud service", wait, || {
+            transport
                 .node()
                 .service_builder(&sname)
                 .publish_subscribe::<[PointXYZRGB]>()
                 .user_header::<H>()
-                .open();
-            match opened {
-                Ok(f) => break f,
-                Err(PublishSubscribeOpenError::DoesNotExist) if start.elapsed() < wait => {
-                    std::thread::sleep(Duration::from_millis(10));
-                }
-                Err(PublishSubscribeOpenError::DoesNotExist) => {
-                    return Err(TransportError::NotAvailable {
-                        service: service.into(),
-                        waited_ms: start.elapsed().as_millis() as u64,
-                    });
-                }
-                Err(e) => return Err(svc_err(service, "open the cloud service")(&e)),
-            }
-        };
+                .open()
+        })?;
         let subscriber = factory
             .subscriber_builder()
             .buffer_size(transport.config().clouds.subscriber_buffer as usize)

@@ -1,20 +1,19 @@
 //! Ports for label images (`sim/truth`): one `u16` per pixel with a [`TruthHeader`], sent the
 //! same way as clouds (loaned, filled in place, notified) since a 640×480 image is 600 kB.
 
-use std::time::{Duration, Instant};
+use std::time::Duration;
 
 use iceoryx2::port::notifier::Notifier;
 use iceoryx2::port::publisher::Publisher;
 use iceoryx2::port::subscriber::Subscriber;
 use iceoryx2::prelude::*;
 use iceoryx2::sample::Sample;
-use iceoryx2::service::builder::publish_subscribe::PublishSubscribeOpenError;
 use shared_types::msg::truth::TruthHeader;
 
 use crate::cloud::SendReport;
 use crate::error::TransportError;
 use crate::node::Transport;
-use crate::service::{Svc, io_err, open_event_service, service_name, svc_err};
+use crate::service::{Svc, io_err, open_event_service, open_when_created, service_name, svc_err};
 use crate::wakeup::{Recv, Wakeup};
 
 fn check_layout(service: &str, header: &TruthHeader, n: usize) -> Result<(), TransportError> {
@@ -139,28 +138,14 @@ impl LabelSubscriber {
         wait: Duration,
     ) -> Result<Self, TransportError> {
         let name = service_name(service)?;
-        let start = Instant::now();
-        let factory = loop {
-            let opened = transport
+        let factory = open_when_created(service, "open the label service", wait, || {
+            transport
                 .node()
                 .service_builder(&name)
                 .publish_subscribe::<[u16]>()
                 .user_header::<TruthHeader>()
-                .open();
-            match opened {
-                Ok(f) => break f,
-                Err(PublishSubscribeOpenError::DoesNotExist) if start.elapsed() < wait => {
-                    std::thread::sleep(Duration::from_millis(10));
-                }
-                Err(PublishSubscribeOpenError::DoesNotExist) => {
-                    return Err(TransportError::NotAvailable {
-                        service: service.into(),
-                        waited_ms: start.elapsed().as_millis() as u64,
-                    });
-                }
-                Err(e) => return Err(svc_err(service, "open the label service")(&e)),
-            }
-        };
+                .open()
+        })?;
         let subscriber = factory
             .subscriber_builder()
             .buffer_size(transport.config().clouds.subscriber_buffer as usize)

@@ -4,19 +4,18 @@
 //! per subscriber, the oldest overwritten when a subscriber falls behind).
 
 use std::fmt::Debug;
-use std::time::{Duration, Instant};
+use std::time::Duration;
 
 use iceoryx2::port::notifier::Notifier;
 use iceoryx2::port::publisher::Publisher;
 use iceoryx2::port::subscriber::Subscriber;
-use iceoryx2::service::builder::publish_subscribe::PublishSubscribeOpenError;
 use shared_types::ZeroCopySend;
 use shared_types::clock::monotonic_ns;
 
 use crate::cloud::SendReport;
 use crate::error::TransportError;
 use crate::node::Transport;
-use crate::service::{Svc, io_err, open_event_service, service_name, svc_err};
+use crate::service::{Svc, io_err, open_event_service, open_when_created, service_name, svc_err};
 use crate::wakeup::{Recv, Wakeup};
 
 /// A message type that may travel on a message service.
@@ -94,27 +93,13 @@ impl<T: Message> MessageSubscriber<T> {
         wait: Duration,
     ) -> Result<Self, TransportError> {
         let name = service_name(service)?;
-        let start = Instant::now();
-        let factory = loop {
-            match transport
+        let factory = open_when_created(service, "open the message service", wait, || {
+            transport
                 .node()
                 .service_builder(&name)
                 .publish_subscribe::<T>()
                 .open()
-            {
-                Ok(f) => break f,
-                Err(PublishSubscribeOpenError::DoesNotExist) if start.elapsed() < wait => {
-                    std::thread::sleep(Duration::from_millis(10));
-                }
-                Err(PublishSubscribeOpenError::DoesNotExist) => {
-                    return Err(TransportError::NotAvailable {
-                        service: service.into(),
-                        waited_ms: start.elapsed().as_millis() as u64,
-                    });
-                }
-                Err(e) => return Err(svc_err(service, "open the message service")(&e)),
-            }
-        };
+        })?;
         let subscriber = factory
             .subscriber_builder()
             .create()

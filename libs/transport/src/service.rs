@@ -53,3 +53,34 @@ pub(crate) fn open_event_service(
         .open_or_create()
         .map_err(|e| svc_err(name, "open or create the event service")(&e))
 }
+
+/// Opens a service its publisher creates, retrying while it does not exist yet, for at most
+/// `wait`. Subscribers never create a service: the publisher's settings must decide its QoS.
+pub(crate) fn open_when_created<F>(
+    service: &str,
+    what: &'static str,
+    wait: std::time::Duration,
+    mut open: impl FnMut() -> Result<
+        F,
+        iceoryx2::service::builder::publish_subscribe::PublishSubscribeOpenError,
+    >,
+) -> Result<F, TransportError> {
+    use iceoryx2::service::builder::publish_subscribe::PublishSubscribeOpenError::DoesNotExist;
+    let start = std::time::Instant::now();
+    loop {
+        match open() {
+            Ok(f) => return Ok(f),
+            // Start-up only: iceoryx2 has no event for "a service was created".
+            Err(DoesNotExist) if start.elapsed() < wait => {
+                std::thread::sleep(std::time::Duration::from_millis(10));
+            }
+            Err(DoesNotExist) => {
+                return Err(TransportError::NotAvailable {
+                    service: service.into(),
+                    waited_ms: start.elapsed().as_millis() as u64,
+                });
+            }
+            Err(e) => return Err(svc_err(service, what)(&e)),
+        }
+    }
+}
