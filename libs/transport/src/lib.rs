@@ -38,6 +38,7 @@ pub mod logging;
 pub mod message;
 pub mod node;
 mod service;
+pub mod service_main;
 pub mod wakeup;
 
 pub use cloud::{

@@ -13,7 +13,7 @@ use capture::{CaptureSettings, run_capture};
 use clap::Parser;
 use shared_types::StageId;
 use shared_types::config::{self, Backend, CaptureConfig, InputFrame};
-use tracing::{error, info};
+use tracing::info;
 use transport::{CloudPublisher, CloudPublisherOptions, Delivery, LabelPublisher, Transport};
 
 /// Publishes organized point clouds in the robot base frame on `camera/points`, from
@@ -58,22 +58,15 @@ struct Args {
 }
 
 fn main() -> ExitCode {
-    transport::logging::init_logging();
-    match run(Args::parse()) {
-        Ok(()) => ExitCode::SUCCESS,
-        Err(e) => {
-            error!("{e}");
-            eprintln!("autodidact-capture: error: {e}");
-            ExitCode::FAILURE
-        }
-    }
+    transport::service_main::run_service("autodidact-capture", || run(Args::parse()))
 }
 
-fn run(args: Args) -> Result<(), Box<dyn std::error::Error + Send + Sync>> {
-    let config_file = args
-        .config
-        .clone()
-        .unwrap_or_else(|| transport::default_config_dir().join("capture.toml"));
+fn run(args: Args) -> Result<(), transport::service_main::MainError> {
+    let (config_file, transport_file) = transport::service_main::config_files(
+        args.config.as_deref(),
+        "capture.toml",
+        args.transport.as_deref(),
+    );
     let mut cfg: CaptureConfig = config::load(&config_file)?;
     cfg.replay.source = config::resolve_relative(&config_file, &cfg.replay.source);
     cfg.sim.scene = config::resolve_relative(&config_file, &cfg.sim.scene);
@@ -82,12 +75,6 @@ fn run(args: Args) -> Result<(), Box<dyn std::error::Error + Send + Sync>> {
     config::Validate::validate(&cfg, &mut v);
     v.finish(&PathBuf::from("command line"))?;
 
-    let transport_file = args.transport.clone().unwrap_or_else(|| {
-        config_file
-            .parent()
-            .unwrap_or(std::path::Path::new("."))
-            .join("transport.toml")
-    });
     let transport = Transport::from_file("capture", &transport_file, args.prefix.as_deref())?;
 
     let pacing = match cfg.rate_hz {

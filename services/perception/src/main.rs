@@ -13,7 +13,7 @@ use shared_types::msg::Trace;
 use shared_types::msg::tracked::{ObjectList, ObjectSummary, TrackStatus, TrackedHeader};
 use shared_types::services::{CAMERA_POINTS, PERCEPTION_OBJECTS, PERCEPTION_TRACKED};
 use shared_types::{CloudHeader, FrameId, StageId};
-use tracing::{debug, error, info, warn};
+use tracing::{debug, info, warn};
 use transport::{
     CloudPublisher, CloudPublisherOptions, CloudSample, CloudSubscriber, Delivery,
     MessagePublisher, Recv, Transport,
@@ -36,29 +36,16 @@ struct Args {
 }
 
 fn main() -> ExitCode {
-    transport::logging::init_logging();
-    match run(Args::parse()) {
-        Ok(()) => ExitCode::SUCCESS,
-        Err(e) => {
-            error!("{e}");
-            eprintln!("autodidact-perception: error: {e}");
-            ExitCode::FAILURE
-        }
-    }
+    transport::service_main::run_service("autodidact-perception", || run(Args::parse()))
 }
 
-fn run(args: Args) -> Result<(), Box<dyn std::error::Error + Send + Sync>> {
-    let config_file = args
-        .config
-        .clone()
-        .unwrap_or_else(|| transport::default_config_dir().join("perception.toml"));
+fn run(args: Args) -> Result<(), transport::service_main::MainError> {
+    let (config_file, transport_file) = transport::service_main::config_files(
+        args.config.as_deref(),
+        "perception.toml",
+        args.transport.as_deref(),
+    );
     let config: PerceptionConfig = shared_types::config::load(&config_file)?;
-    let transport_file = args.transport.clone().unwrap_or_else(|| {
-        config_file
-            .parent()
-            .unwrap_or(std::path::Path::new("."))
-            .join("transport.toml")
-    });
     let transport = Transport::from_file("perception", &transport_file, args.prefix.as_deref())?;
     let mut objects = MessagePublisher::<ObjectList>::new(&transport, PERCEPTION_OBJECTS)?;
     let mut tracked = CloudPublisher::<TrackedHeader>::new(
