@@ -105,7 +105,9 @@ fn handle(
         },
     };
     let result = perception.process(&input)?;
-    let track = result.track.expect("process() always tracks");
+    let Some(track) = result.track else {
+        return Err("the pipeline returned no tracking verdict".into());
+    };
     publish_objects(
         objects,
         header,
