@@ -28,6 +28,8 @@ pub struct PerceptionConfig {
     pub smoothing: MlsParams,
     pub plane: PlaneConfig,
     pub clusters: ClusterParams,
+    /// Splitting objects stacked on one another (not in the thesis).
+    pub stacked: crate::segmentation::stacked_split::StackedSplitParams,
     pub tracking: TrackerParams,
     pub full_resolution: FullResolutionConfig,
 }

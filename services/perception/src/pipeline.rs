@@ -32,6 +32,7 @@ use crate::preprocess::plane_fit::{
 };
 use crate::preprocess::smoothing::{MlsScratch, mls_smoothing, organized_mls_smoothing};
 use crate::segmentation::euclidean_clusters::{Cluster, ClusterScratch, euclidean_clusters};
+use crate::segmentation::stacked_split::split_stacked;
 use crate::tracking::{Candidate, TrackUpdate, Tracker};
 use crate::voxel_grid::{Aabb, VoxelGrid};
 
@@ -338,6 +339,14 @@ impl Perception {
             &self.grid,
             &cfg.clusters,
             &mut self.cluster_scratch,
+            &mut self.clusters,
+        );
+        split_stacked(
+            &self.grid,
+            &table,
+            &cfg.stacked,
+            &mut self.rng,
+            &mut self.ransac,
             &mut self.clusters,
         );
         self.voxel_label.clear();

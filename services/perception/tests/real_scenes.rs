@@ -116,13 +116,11 @@ fn mosd_learn5_boxes() {
 }
 
 #[test]
-#[ignore = "touching objects merge into one Euclidean cluster; a colour/normal split is in progress (issue 4 note)"]
 fn mosd_learn17_stacked_boxes() {
     check("mosd/learn17.pcd");
 }
 
 #[test]
-#[ignore = "touching objects merge into one Euclidean cluster; a colour/normal split is in progress (issue 4 note)"]
 fn mosd_learn25_occluded_objects() {
     check("mosd/learn25.pcd");
 }

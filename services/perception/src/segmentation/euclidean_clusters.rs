@@ -99,7 +99,8 @@ pub fn euclidean_clusters(
     out.sort_by_key(|c| std::cmp::Reverse(c.members.len()));
 }
 
-fn summarise(grid: &VoxelGrid, members: Vec<u32>) -> Cluster {
+/// The summary (centroid, box, raw count) of a set of grid points.
+pub fn summarise(grid: &VoxelGrid, members: Vec<u32>) -> Cluster {
     let mut sum = [0.0f64; 3];
     let mut lo = [f32::INFINITY; 3];
     let mut hi = [f32::NEG_INFINITY; 3];

@@ -1,2 +1,3 @@
 //! Segmentation (thesis 1.2.2): what remains after preprocessing, split into objects.
 pub mod euclidean_clusters;
+pub mod stacked_split;
