@@ -94,30 +94,24 @@ impl KinectSim {
     pub fn render(&mut self, items: &[RenderItem<'_>]) -> SimFrame {
         let intr = self.intrinsics();
         let camera = self.config.camera_pose();
-        let in_camera = camera.inverse();
-        let instances: Vec<MeshInstance<'_>> = items
-            .iter()
-            .map(|it| MeshInstance {
-                mesh: it.mesh,
-                pose: in_camera * it.pose,
-                label: it.label,
-                color: it.color,
-            })
-            .collect();
-        let seen = rasterize(&intr, &instances);
-        let lit = self.config.shadows.then(|| {
-            let projector = self.config.projector_pose();
-            let in_projector = projector.inverse();
+        // The scene as seen from a sensor at `eye` (its frame → base).
+        let view_from = |eye: &Isometry3<f32>| {
+            let to_eye = eye.inverse();
             let instances: Vec<MeshInstance<'_>> = items
                 .iter()
                 .map(|it| MeshInstance {
                     mesh: it.mesh,
-                    pose: in_projector * it.pose,
+                    pose: to_eye * it.pose,
                     label: it.label,
                     color: it.color,
                 })
                 .collect();
-            (rasterize(&intr, &instances), in_projector * camera)
+            rasterize(&intr, &instances)
+        };
+        let seen = view_from(&camera);
+        let lit = self.config.shadows.then(|| {
+            let projector = self.config.projector_pose();
+            (view_from(&projector), projector.inverse() * camera)
         });
         self.measure(&intr, &camera, &seen, lit.as_ref())
     }
