@@ -221,7 +221,11 @@ fn run_zero_copy(exe: &Path, p: &BenchParams) -> Result<PeerResult, String> {
         // `send` stamps the stage's out time immediately before handing the sample over.
         publisher.send(ready).map_err(|e| e.to_string())?;
     }
-    collect_peer(child, "zero-copy")
+    let result = collect_peer(child, "zero-copy");
+    drop(publisher);
+    drop(t);
+    transport::remove_prefix_leftovers(&prefix);
+    result
 }
 
 fn as_bytes_mut(points: &mut [PointXYZRGB]) -> &mut [u8] {

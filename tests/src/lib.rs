@@ -109,17 +109,7 @@ pub fn transport_config(dir: &Path) -> shared_types::config::TransportConfig {
     transport::load_config(&dir.join("transport.toml"), None).expect("test transport config")
 }
 
-/// Removes the 16-byte management files iceoryx2 keeps per prefix in /dev/shm after every
-/// node is gone, so test runs do not accumulate them.
-pub fn remove_prefix_leftovers(prefix: &str) {
-    if let Ok(entries) = std::fs::read_dir("/dev/shm") {
-        for e in entries.flatten() {
-            if e.file_name().to_string_lossy().starts_with(prefix) {
-                let _ = std::fs::remove_file(e.path());
-            }
-        }
-    }
-}
+pub use transport::remove_prefix_leftovers;
 
 /// Writes an unorganized cloud of `points` points (x increasing, z = 1 m) to `dir/name`.
 pub fn write_synthetic_cloud(

@@ -50,6 +50,6 @@ pub use labels::{LabelPublisher, LabelSample, LabelSubscriber};
 pub use message::{Message, MessagePublisher, MessageSubscriber, Received};
 pub use node::{
     CleanupReport, NodeInfo, NodeLiveness, ServiceEntry, Transport, default_config_dir,
-    iceoryx2_config, list_nodes, list_services, load_config,
+    iceoryx2_config, list_nodes, list_services, load_config, remove_prefix_leftovers,
 };
 pub use wakeup::Recv;

@@ -357,3 +357,19 @@ pub fn default_config_dir() -> PathBuf {
     }
     PathBuf::from("/etc/autodidact")
 }
+
+/// Removes the small management files iceoryx2 keeps per prefix in `/dev/shm` even after a
+/// clean exit (16 bytes each). Call it only once every node of `prefix` is gone: tools and
+/// tests that make a prefix per run use it so runs do not accumulate them.
+pub fn remove_prefix_leftovers(prefix: &str) {
+    if prefix.is_empty() {
+        return; // never everything
+    }
+    if let Ok(entries) = std::fs::read_dir("/dev/shm") {
+        for e in entries.flatten() {
+            if e.file_name().to_string_lossy().starts_with(prefix) {
+                let _ = std::fs::remove_file(e.path());
+            }
+        }
+    }
+}
