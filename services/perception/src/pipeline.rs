@@ -130,6 +130,7 @@ pub struct Perception {
     low_points: Vec<PointXYZRGB>,
     smoothed: Vec<PointXYZRGB>,
     work_rect: Vec<PointXYZRGB>,
+    track_candidates: Vec<Candidate>,
 }
 
 fn ms(since: Instant) -> f64 {
@@ -157,6 +158,7 @@ impl Perception {
             low_points: Vec::new(),
             smoothed: Vec::new(),
             work_rect: Vec::new(),
+            track_candidates: Vec::new(),
         }
     }
 
@@ -179,15 +181,14 @@ impl Perception {
         let focus = self.tracker.focus();
         let mut result = self.run(input, focus)?;
         let t = Instant::now();
-        let candidates: Vec<Candidate> = self
-            .clusters
-            .iter()
-            .map(|c| Candidate {
+        // Reused between frames: the tracker's view of the clusters.
+        self.track_candidates.clear();
+        self.track_candidates
+            .extend(self.clusters.iter().map(|c| Candidate {
                 centroid: c.centroid,
                 points: c.members.len(),
-            })
-            .collect();
-        let update = self.tracker.update(&candidates);
+            }));
+        let update = self.tracker.update(&self.track_candidates);
         result.times.tracking_ms = ms(t);
         let t = Instant::now();
         self.full_points.clear();
