@@ -44,4 +44,7 @@ fn shipped_configs_load_and_validate() {
     let perception: perception::config::PerceptionConfig =
         shared_types::config::load(&dir.join("perception.toml")).unwrap();
     assert_eq!(perception, perception::config::PerceptionConfig::default());
+    let grasp: grasp::config::GraspConfig =
+        shared_types::config::load(&dir.join("grasp.toml")).unwrap();
+    assert_eq!(grasp, grasp::config::GraspConfig::default());
 }

@@ -94,7 +94,8 @@ pub struct GraspResult {
     pub finger_tips_m: [[f32; 3]; 2],
     /// Jaw opening needed before closing (m).
     pub opening_width_m: f32,
-    pub reserved: u32,
+    /// Candidates the evaluation (thesis 2.2.5) looked at before this verdict.
+    pub candidates_evaluated: u32,
     /// Time the solver took for this grasp (ns).
     pub compute_time_ns: u64,
 }
@@ -111,7 +112,7 @@ impl Default for GraspResult {
             orientation_xyzw: [0.0, 0.0, 0.0, 1.0],
             finger_tips_m: [[0.0; 3]; 2],
             opening_width_m: 0.0,
-            reserved: 0,
+            candidates_evaluated: 0,
             compute_time_ns: 0,
         }
     }
