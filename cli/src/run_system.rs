@@ -1,9 +1,9 @@
 //! `autodidact run`: starts the system's processes and shows what flows.
 //!
 //! Today the system is the capture process (replaying the configured recordings, or the
-//! simulator with `--scene`) and the perception process; later issues add grasp, arm,
-//! supervisor and reconstruction here, each as its own process, the way systemd starts them
-//! on the robot.
+//! simulator with `--scene`), the perception process and the grasp process; later issues add
+//! arm, supervisor and reconstruction here, each as its own process, the way systemd starts
+//! them on the robot.
 
 use std::path::{Path, PathBuf};
 use std::process::Command;
@@ -46,6 +46,14 @@ pub fn run_system(opts: &RunOptions) -> Result<HzSummary, String> {
         &transport_cfg.prefix,
         None,
     )?;
+    let grasp_exe = sibling_binary("autodidact-grasp")?;
+    let mut grasp = spawn_service(
+        &grasp_exe,
+        &opts.config_dir.join("grasp.toml"),
+        &transport_file,
+        &transport_cfg.prefix,
+        None,
+    )?;
     let t = Transport::open("run", &transport_cfg).map_err(|e| e.to_string())?;
     let result = hz(
         &t,
@@ -61,6 +69,7 @@ pub fn run_system(opts: &RunOptions) -> Result<HzSummary, String> {
     for (name, child) in [
         ("autodidact-capture", &mut capture),
         ("autodidact-perception", &mut perception),
+        ("autodidact-grasp", &mut grasp),
     ] {
         if let Ok(Some(status)) = child.try_wait()
             && !status.success()
@@ -68,6 +77,7 @@ pub fn run_system(opts: &RunOptions) -> Result<HzSummary, String> {
             return Err(format!("{name} stopped: {status} (its error is above)"));
         }
     }
+    grasp.terminate(Duration::from_secs(5));
     perception.terminate(Duration::from_secs(5));
     capture.terminate(Duration::from_secs(5));
     result

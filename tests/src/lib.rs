@@ -81,7 +81,8 @@ impl Drop for TempDir {
 }
 
 /// Writes `transport.toml` (shipped iceoryx2 config, `max_points`), `capture.toml` (given
-/// whole) and an empty `perception.toml` into `dir`; returns the capture config path.
+/// whole), an empty `perception.toml` and a copy of the shipped `grasp.toml` into `dir`;
+/// returns the capture config path.
 pub fn write_configs(dir: &Path, prefix: &str, max_points: u32, capture_toml: &str) -> PathBuf {
     let iox = repo_config_dir().join("iceoryx2.toml");
     std::fs::write(
@@ -96,6 +97,9 @@ pub fn write_configs(dir: &Path, prefix: &str, max_points: u32, capture_toml: &s
     std::fs::write(&capture, capture_toml).expect("write capture.toml");
     // Perception with its defaults, for `autodidact run`.
     std::fs::write(dir.join("perception.toml"), "").expect("write perception.toml");
+    // Grasp with the shipped config (its values are the defaults), for `autodidact run`.
+    std::fs::copy(repo_config_dir().join("grasp.toml"), dir.join("grasp.toml"))
+        .expect("write grasp.toml");
     capture
 }
 
