@@ -2,6 +2,8 @@
 
 mod bench_ipc;
 mod bench_perception;
+mod grasp_cmd;
+mod grasp_eval;
 mod inspect;
 mod latency_stats;
 mod run_system;
@@ -95,6 +97,40 @@ enum Cmd {
         /// Seconds to wait for the service to appear.
         #[arg(long, default_value_t = 10.0)]
         wait: f64,
+        #[arg(long)]
+        json: bool,
+    },
+    /// Grasp one object cloud (base frame, z up, table below): the grasp solver offline.
+    Grasp {
+        input: PathBuf,
+        /// Grasp config (default: the built-in defaults, as config/grasp.toml ships them).
+        #[arg(long)]
+        config: Option<PathBuf>,
+        /// Override the config's method: thesis or improved.
+        #[arg(long)]
+        method: Option<String>,
+        #[arg(long)]
+        json: bool,
+    },
+    /// Measure grasp success in simulation: random poses on the table, Kinect view,
+    /// perception, grasp, then the world model's approach, close and lift checks.
+    GraspEval {
+        /// Mesh files (.obj, .ply; metres, +z up) or scene files (.toml; each object alone).
+        #[arg(long, num_args = 1.., required = true)]
+        objects: Vec<String>,
+        #[arg(long, default_value_t = 50)]
+        trials: usize,
+        #[arg(long, default_value_t = 1)]
+        seed: u64,
+        /// Grasp config (default: the built-in defaults).
+        #[arg(long)]
+        config: Option<PathBuf>,
+        /// Override the config's method: thesis or improved.
+        #[arg(long)]
+        method: Option<String>,
+        /// Write each failed trial's object cloud here (PCD, base frame).
+        #[arg(long)]
+        dump: Option<PathBuf>,
         #[arg(long)]
         json: bool,
     },
@@ -335,6 +371,45 @@ fn run(cli: Cli) -> Result<(), String> {
             }
             if !json {
                 bench_ipc::print_table(&reports);
+            }
+            Ok(())
+        }
+        Cmd::Grasp {
+            input,
+            config,
+            method,
+            json,
+        } => {
+            println!(
+                "{}",
+                grasp_cmd::grasp(&input, config.as_deref(), method.as_deref(), json)?
+            );
+            Ok(())
+        }
+        Cmd::GraspEval {
+            objects,
+            trials,
+            seed,
+            config,
+            method,
+            dump,
+            json,
+        } => {
+            let config = grasp_cmd::load_config(config.as_deref(), method.as_deref())?;
+            let report = grasp_eval::grasp_eval(&grasp_eval::EvalOptions {
+                objects: &objects,
+                trials,
+                seed,
+                config,
+                dump: dump.as_deref(),
+            })?;
+            if json {
+                println!(
+                    "{}",
+                    serde_json::to_string_pretty(&report).map_err(|e| e.to_string())?
+                );
+            } else {
+                print!("{}", grasp_eval::render_text(&report));
             }
             Ok(())
         }

@@ -176,9 +176,10 @@ pub struct EvaluationConfig {
     pub approach_height_m: f32,
     /// Finger tips must stay this far above the table (m). Default 0.005.
     pub table_clearance_m: f32,
-    /// Cloud points closer than this to a cuboid's surface still count as inside (sensor
-    /// noise, m). Default 0.002.
-    pub point_margin_m: f32,
+    /// Sensor noise allowance (m): points less than this inside a jaw's inner face, or its
+    /// collision area (algorithm 4), are taken for edge noise of the surface the jaw closes
+    /// on. Default 0.002 (the Kinect's depth noise is 1.5–3 mm at 1 m).
+    pub noise_allowance_m: f32,
     /// Points inside the cuboids tolerated before a candidate is refused (isolated noise).
     /// Default 2.
     pub max_points_inside: usize,
@@ -190,7 +191,7 @@ impl Default for EvaluationConfig {
             gripper_check: true,
             approach_height_m: 0.10,
             table_clearance_m: 0.005,
-            point_margin_m: 0.002,
+            noise_allowance_m: 0.002,
             max_points_inside: 2,
         }
     }
@@ -206,8 +207,11 @@ pub struct ImprovedParams {
     pub line_step_m: f32,
     /// Grid cell of the top-down footprint (m). Default 0.003.
     pub footprint_cell_m: f32,
-    /// Clearance between each jaw and the object before closing (m). Default 0.01.
+    /// Clearance wanted between each jaw and the object before closing (m). Default 0.01.
     pub clearance_m: f32,
+    /// Least clearance accepted when the gripper cannot open wider (m). Default 0.003:
+    /// about twice the Kinect's depth noise at 1 m.
+    pub min_clearance_m: f32,
     /// Largest angle between a contact's outline normal and the closing axis (deg), a margin
     /// inside the friction cone (26.6° for μ = 0.5). Default 15.
     pub max_contact_angle_deg: f32,
@@ -226,6 +230,7 @@ impl Default for ImprovedParams {
             line_step_m: 0.005,
             footprint_cell_m: 0.003,
             clearance_m: 0.01,
+            min_clearance_m: 0.003,
             max_contact_angle_deg: 15.0,
             depth_fraction: 0.75,
             angle_weight_m_per_rad: 0.02,
@@ -283,7 +288,7 @@ impl Validate for GraspConfig {
             let e = &self.evaluation;
             v.in_range("approach_height_m", e.approach_height_m, 0.0, 1.0);
             v.in_range("table_clearance_m", e.table_clearance_m, 0.0, 0.1);
-            v.in_range("point_margin_m", e.point_margin_m, 0.0, 0.05);
+            v.in_range("noise_allowance_m", e.noise_allowance_m, 0.0, 0.005);
             v.in_range("max_points_inside", e.max_points_inside, 0, 10_000);
         });
         v.section("improved", |v| {
@@ -292,6 +297,14 @@ impl Validate for GraspConfig {
             v.in_range("line_step_m", i.line_step_m, 0.0005, 0.1);
             v.in_range("footprint_cell_m", i.footprint_cell_m, 0.0005, 0.05);
             v.in_range("clearance_m", i.clearance_m, 0.0, 0.1);
+            v.in_range("min_clearance_m", i.min_clearance_m, 0.0, 0.05);
+            if i.min_clearance_m > i.clearance_m {
+                v.problem(
+                    "min_clearance_m",
+                    i.min_clearance_m,
+                    format!("must not exceed improved.clearance_m ({})", i.clearance_m),
+                );
+            }
             v.in_range("max_contact_angle_deg", i.max_contact_angle_deg, 0.0, 89.0);
             v.in_range("depth_fraction", i.depth_fraction, 0.0, 1.0);
             v.in_range(

@@ -78,12 +78,19 @@ pub struct AreaCollision {
 /// Algorithm 4 for one row of M^spe: a point of pc₁ᶜᵘᵗ inside a finger's collision area and
 /// higher than that finger's tip plus Δ_col (line 13: `tip.z < p.z − Δ_col`) is in the way of
 /// the finger coming down.
+///
+/// Where the area lies: eq. 2.48 centres it on the tip point. Here a tip is the jaw's inner
+/// face, the side that touches the object (see [`GraspPoints`]), so the area is the jaw's
+/// footprint outside it: `2·d1` long along the closing axis, starting `noise_allowance_m`
+/// outside the tip (an edge seen by the Kinect is spread over millimetres; a jaw placed 3 mm
+/// clear of a box would otherwise always collide with its own box's noise).
 pub fn check_collision_areas(
     grasp: &GraspPoints,
     cut1: &[Point3<f32>],
     d1_col_m: f32,
     d2_col_m: f32,
     delta_col_m: f32,
+    noise_allowance_m: f32,
 ) -> Result<(), AreaCollision> {
     let Some(axis) = grasp.closing_axis() else {
         return Err(AreaCollision {
@@ -92,8 +99,10 @@ pub fn check_collision_areas(
         });
     };
     let closing = Vector2::new(axis.x, axis.y);
-    for (finger, tip) in [(1u8, &grasp.tip1), (2, &grasp.tip2)] {
-        let area = CollisionArea::new(tip, closing, d1_col_m, d2_col_m);
+    for (finger, tip, out) in [(1u8, &grasp.tip1, 1.0f32), (2, &grasp.tip2, -1.0)] {
+        let shift = closing * (out * (noise_allowance_m + d1_col_m));
+        let centre = Point3::new(tip.x + shift.x, tip.y + shift.y, tip.z);
+        let area = CollisionArea::new(&centre, closing, d1_col_m, d2_col_m);
         if let Some(p) = cut1
             .iter()
             .find(|p| tip.z < p.z - delta_col_m && area.contains(p))
@@ -147,12 +156,17 @@ mod tests {
     #[test]
     fn a_point_above_a_tip_in_its_area_collides_below_it_does_not() {
         let g = grasp();
-        let high = [Point3::new(0.705, -0.035, 0.56)];
-        let e = check_collision_areas(&g, &high, 0.0025, 0.015, 0.005).unwrap_err();
+        // Finger 2's jaw lies outside its tip (y < -0.035): from -0.037 to -0.042.
+        let high = [Point3::new(0.705, -0.039, 0.56)];
+        let e = check_collision_areas(&g, &high, 0.0025, 0.015, 0.005, 0.002).unwrap_err();
         assert_eq!(e.finger, 2);
-        let low = [Point3::new(0.705, -0.035, 0.553)];
-        assert!(check_collision_areas(&g, &low, 0.0025, 0.015, 0.005).is_ok());
-        let beside = [Point3::new(0.705, 0.0, 0.6)];
-        assert!(check_collision_areas(&g, &beside, 0.0025, 0.015, 0.005).is_ok());
+        let low = [Point3::new(0.705, -0.039, 0.553)];
+        assert!(check_collision_areas(&g, &low, 0.0025, 0.015, 0.005, 0.002).is_ok());
+        // Edge noise just inside the allowance, and the object between the jaws: no collision.
+        let noise = [
+            Point3::new(0.705, -0.0365, 0.6),
+            Point3::new(0.705, 0.0, 0.6),
+        ];
+        assert!(check_collision_areas(&g, &noise, 0.0025, 0.015, 0.005, 0.002).is_ok());
     }
 }

@@ -4,8 +4,9 @@
 //!
 //! Algorithm 4 only looks at two small rectangles around the tips; it misses the jaw's
 //! thickness, the palm, and the table under a low grasp. Here the jaws are opened to the
-//! grasp's opening; a point inside the swept palm or jaws (grown by the sensor-noise margin)
-//! is a collision, points between the jaws are the object being grasped.
+//! grasp's opening; a point inside the swept palm or jaws is a collision (less than the noise
+//! allowance inside a jaw's inner face is edge noise), points between the jaws are the object
+//! being grasped.
 
 use nalgebra::{Isometry3, Point3, Vector3};
 use parry3d::math::{Pose, Vector as GlamVec};
@@ -53,20 +54,17 @@ pub struct GripperBody {
 }
 
 impl GripperBody {
-    /// Jaws with their inner faces `opening_m` apart; every box grown by `margin_m` and
-    /// stretched upward (gripper −z) by `sweep_m`.
-    pub fn new(g: &GripperGeometry, opening_m: f32, margin_m: f32, sweep_m: f32) -> Self {
+    /// Jaws with their inner faces `opening_m` apart, each cut back from its inner face by
+    /// `noise_allowance_m` (edge noise of the surface it closes on is not a collision), and
+    /// every box stretched upward (gripper −z) by `sweep_m`.
+    pub fn new(g: &GripperGeometry, opening_m: f32, noise_allowance_m: f32, sweep_m: f32) -> Self {
         let l = g.finger_length_m;
-        let half = |x: f32, y: f32, z: f32| {
-            Cuboid::new(GlamVec::new(x + margin_m, y + margin_m, z + margin_m))
-        };
-        let finger = half(
-            0.5 * g.finger_width_m,
-            0.5 * g.finger_thickness_m,
-            0.5 * (l + sweep_m),
-        );
+        let half = |x: f32, y: f32, z: f32| Cuboid::new(GlamVec::new(x, y, z));
+        let allowance = noise_allowance_m.clamp(0.0, 0.9 * g.finger_thickness_m);
+        let thickness = g.finger_thickness_m - allowance;
+        let finger = half(0.5 * g.finger_width_m, 0.5 * thickness, 0.5 * (l + sweep_m));
         let finger_z = -0.5 * (l + sweep_m);
-        let y = 0.5 * opening_m + 0.5 * g.finger_thickness_m;
+        let y = 0.5 * opening_m + allowance + 0.5 * thickness;
         let [px, py, pz] = g.palm_size_m;
         let palm = half(0.5 * px, 0.5 * py, 0.5 * (pz + sweep_m));
         Self {
@@ -80,6 +78,11 @@ impl GripperBody {
                 ),
             ],
         }
+    }
+
+    /// The parts: which, the box centre in the gripper frame, the box.
+    pub fn parts(&self) -> impl Iterator<Item = (Part, Vector3<f32>, &Cuboid)> {
+        self.parts.iter().map(|(p, c, b)| (*p, *c, b))
     }
 
     /// The first part (fingers first) with more than `max_inside` of `points` (base frame)
@@ -153,7 +156,7 @@ pub fn check_gripper(
     let body = GripperBody::new(
         gripper,
         opening_m,
-        eval.point_margin_m,
+        eval.noise_allowance_m,
         eval.approach_height_m,
     );
     // The table test on the unswept, ungrown jaws: the sweep only goes up.
@@ -210,8 +213,8 @@ mod tests {
         let pts = cube((0.7, 0.0), 0.04);
         let pose = top_down(Point3::new(0.7, 0.0, 0.52));
         assert_eq!(check_gripper(&g, &e, &pose, 0.06, &pts, 0.5), Ok(()));
-        // 6 cm block with 6 cm opening: the jaws land on it.
-        let wide = cube((0.7, 0.0), 0.06);
+        // 7 cm block with 6 cm opening: the jaws land on it.
+        let wide = cube((0.7, 0.0), 0.07);
         match check_gripper(&g, &e, &pose, 0.06, &wide, 0.5) {
             Err(GripperCollision::Cloud { part, .. }) => assert_ne!(part, Part::Palm),
             other => panic!("{other:?}"),

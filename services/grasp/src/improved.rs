@@ -17,9 +17,14 @@
 //!    contact width; the slope of the outline at each end is the angle between the surface
 //!    normal and the closing axis, which must stay inside `max_contact_angle_deg` (a margin
 //!    in the friction cone).
-//! 4. Candidates are ranked by the distance of the grasp centre from the footprint's
-//!    centroid (the thesis' lever argument, fig. 2.8) plus the contact angles.
+//! 4. Along each line the outline splits where a gap could hold a jaw: a grasp may close on
+//!    any run of its parts, e.g. on one wall of a cup with a jaw inside it (a rim grasp) as
+//!    well as on the whole cup. Edge noise is trimmed from each end before measuring.
+//! 5. Candidates are ranked by the lever arm of the footprint's centroid about the closing
+//!    line (the thesis' lever argument, fig. 2.8), a quarter of the offset along it, and the
+//!    contact angles.
 
+use std::collections::HashMap;
 use std::f32::consts::PI;
 
 use nalgebra::{Point3, Vector2};
@@ -31,10 +36,13 @@ use crate::grasp_points::GraspPoints;
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct FootprintGrasp {
     pub grasp: GraspPoints,
-    /// Extent of the object between the contacts (m).
+    /// Extent of the object between the contacts (m), edge noise trimmed.
     pub width_m: f32,
     /// Angles between the outline normals and the closing axis at the two contacts (rad).
     pub contact_angles_rad: [f32; 2],
+    /// Distance of the footprint centroid from the grasp's closing line (m): the lever arm
+    /// of the object's weight about the grip axis (fig. 2.8).
+    pub lever_arm_m: f32,
     /// Distance of the grasp centre from the footprint centroid in x, y (m).
     pub centre_offset_m: f32,
     /// Ranking score, lower is better (m).
@@ -51,8 +59,12 @@ pub struct FootprintSearch {
 
 /// Fewest footprint points within a jaw's width for a line to count as crossing the object.
 const MIN_STRIP_POINTS: usize = 4;
-/// Slices a jaw's width is divided into to measure the outline's slope.
-const SLOPE_SLICES: usize = 4;
+/// Fraction of a segment's points trimmed at each end as edge noise. The Kinect spreads an
+/// edge over millimetres (a 60 mm box's extreme points lie 67–70 mm apart, its 0.5 %
+/// quantiles 63–64 mm); trimming more cuts the few points that mark a cylinder's widest
+/// chord (2 % makes a 66 mm can look 62 mm wide, and the jaws land on it). A density filter
+/// (drop points with few neighbours) was tried instead and thinned cup walls away.
+const EDGE_TRIM: f32 = 0.005;
 
 /// Runs the search over `points` (the object, base frame, finite) standing on `table_z_m`.
 pub fn footprint_search(
@@ -78,97 +90,233 @@ pub fn footprint_search(
         return search;
     }
     let centroid = cell_centroid(&footprint, params.footprint_cell_m);
+    let outline = Outline::new(&footprint);
     let max_angle = params.max_contact_angle_deg.to_radians();
     let half_jaw = 0.5 * gripper.finger_width_m;
-    let slice = gripper.finger_width_m / SLOPE_SLICES as f32;
+    // A jaw fits into a gap of the outline that holds its thickness and a clearance each side.
+    let gap_min = gripper.finger_thickness_m + 2.0 * params.min_clearance_m;
     let mut proj: Vec<(f32, f32)> = Vec::with_capacity(footprint.len());
+    let mut strip: Vec<(f32, f32)> = Vec::new();
     for d in 0..params.directions {
         let theta = PI * d as f32 / params.directions as f32;
         let u = Vector2::new(theta.cos(), theta.sin());
         let w = Vector2::new(-u.y, u.x);
+        let c_a = centroid.dot(&u);
+        let c_b = centroid.dot(&w);
         proj.clear();
         proj.extend(footprint.iter().map(|p| (p.dot(&w), p.dot(&u))));
         proj.sort_by(|a, b| a.0.total_cmp(&b.0));
         let (b_lo, b_hi) = (proj[0].0, proj[proj.len() - 1].0);
         let lines = ((b_hi - b_lo) / params.line_step_m).floor() as i32;
+        let first = b_lo + 0.5 * ((b_hi - b_lo) - lines as f32 * params.line_step_m);
         for k in 0..=lines {
-            let b0 = b_lo
-                + k as f32 * params.line_step_m
-                + 0.5 * ((b_hi - b_lo) - lines as f32 * params.line_step_m);
+            let b0 = first + k as f32 * params.line_step_m;
             let start = proj.partition_point(|q| q.0 < b0 - half_jaw);
             let end = proj.partition_point(|q| q.0 <= b0 + half_jaw);
             if end - start < MIN_STRIP_POINTS {
                 continue;
             }
-            let strip = &proj[start..end];
-            let (a_min, a_max) = strip
-                .iter()
-                .fold((f32::INFINITY, f32::NEG_INFINITY), |(lo, hi), q| {
-                    (lo.min(q.1), hi.max(q.1))
+            // The strip along the closing axis: (a, b), sorted by a.
+            strip.clear();
+            strip.extend(proj[start..end].iter().map(|&(b, a)| (a, b)));
+            strip.sort_by(|x, y| x.0.total_cmp(&y.0));
+            for seg in segments(&strip, gap_min) {
+                let Some(c) =
+                    segment_candidate(&outline, &strip, seg, (u, w), gripper, params, max_angle)
+                else {
+                    continue;
+                };
+                let mid_a = 0.5 * (c.lo + c.hi);
+                let centre = u * mid_a + w * b0;
+                let half_open = 0.5 * c.opening;
+                let tip1 = centre + u * half_open;
+                let tip2 = centre - u * half_open;
+                let lever = (b0 - c_b).abs();
+                let along = (mid_a - c_a).abs();
+                search.candidates.push(FootprintGrasp {
+                    grasp: GraspPoints {
+                        tip1: Point3::new(tip1.x, tip1.y, tip_z),
+                        tcp: Point3::new(centre.x, centre.y, tip_z),
+                        tip2: Point3::new(tip2.x, tip2.y, tip_z),
+                    },
+                    width_m: c.hi - c.lo,
+                    contact_angles_rad: c.angles,
+                    lever_arm_m: lever,
+                    centre_offset_m: (centre - centroid).norm(),
+                    rank: lever
+                        + 0.25 * along
+                        + params.angle_weight_m_per_rad * (c.angles[0] + c.angles[1]),
                 });
-            let width = a_max - a_min;
-            let opening = (width + 2.0 * params.clearance_m).min(gripper.max_opening_m);
-            if width >= opening {
-                continue;
             }
-            let angles = [
-                outline_angle(strip, b0 - half_jaw, slice, true),
-                outline_angle(strip, b0 - half_jaw, slice, false),
-            ];
-            if angles.iter().any(|a| *a > max_angle) {
-                continue;
-            }
-            let mid_a = 0.5 * (a_min + a_max);
-            let centre = u * mid_a + w * b0;
-            let half_open = 0.5 * opening;
-            let tip1 = centre + u * half_open;
-            let tip2 = centre - u * half_open;
-            let offset = (centre - centroid).norm();
-            search.candidates.push(FootprintGrasp {
-                grasp: GraspPoints {
-                    tip1: Point3::new(tip1.x, tip1.y, tip_z),
-                    tcp: Point3::new(centre.x, centre.y, tip_z),
-                    tip2: Point3::new(tip2.x, tip2.y, tip_z),
-                },
-                width_m: width,
-                contact_angles_rad: angles,
-                centre_offset_m: offset,
-                rank: offset + params.angle_weight_m_per_rad * (angles[0] + angles[1]),
-            });
         }
     }
     search.candidates.sort_by(|a, b| a.rank.total_cmp(&b.rank));
     search
 }
 
-/// The angle between the closing axis and the outline normal at one end of a strip: the
-/// outline's extreme per slice across the jaw, fitted by a line; its slope is the tangent of
-/// the angle. Slices with no points are skipped; fewer than two slices give 0 (a point
-/// contact centred on the jaw).
-fn outline_angle(strip: &[(f32, f32)], b_start: f32, slice: f32, max_end: bool) -> f32 {
-    let mut ext = [f32::NAN; SLOPE_SLICES];
-    for &(b, a) in strip {
-        let i = (((b - b_start) / slice) as usize).min(SLOPE_SLICES - 1);
-        let v = if max_end { a } else { -a };
-        if ext[i].is_nan() || v > ext[i] {
-            ext[i] = v;
+/// Index ranges `[first, last]` (inclusive, into the a-sorted strip) of every run of the
+/// outline's clusters a grasp could close on: clusters are split where consecutive points
+/// are `gap_min` or more apart (room for a jaw), and every contiguous run of clusters is a
+/// candidate (one wall of a cup, or the whole cup).
+fn segments(strip: &[(f32, f32)], gap_min: f32) -> Vec<(usize, usize)> {
+    let mut clusters = Vec::new();
+    let mut begin = 0;
+    for i in 1..strip.len() {
+        if strip[i].0 - strip[i - 1].0 >= gap_min {
+            clusters.push((begin, i - 1));
+            begin = i;
         }
     }
-    let pts: Vec<(f32, f32)> = ext
-        .iter()
-        .enumerate()
-        .filter(|(_, v)| !v.is_nan())
-        .map(|(i, v)| ((i as f32 + 0.5) * slice, *v))
-        .collect();
-    if pts.len() < 2 {
-        return 0.0;
+    clusters.push((begin, strip.len() - 1));
+    let mut out = Vec::new();
+    for i in 0..clusters.len() {
+        for j in i..clusters.len() {
+            out.push((clusters[i].0, clusters[j].1));
+        }
     }
-    let n = pts.len() as f32;
-    let mb = pts.iter().map(|p| p.0).sum::<f32>() / n;
-    let ma = pts.iter().map(|p| p.1).sum::<f32>() / n;
-    let sbb: f32 = pts.iter().map(|p| (p.0 - mb).powi(2)).sum();
-    let sba: f32 = pts.iter().map(|p| (p.0 - mb) * (p.1 - ma)).sum();
-    (sba / sbb).atan().abs()
+    out
+}
+
+struct SegmentCandidate {
+    lo: f32,
+    hi: f32,
+    opening: f32,
+    angles: [f32; 2],
+}
+
+/// The grasp on one segment of a strip, if the jaws fit around it with clearance, the
+/// neighbouring clusters leave room for them, and the contacts are within the angle limit.
+fn segment_candidate(
+    outline: &Outline,
+    strip: &[(f32, f32)],
+    (first, last): (usize, usize),
+    frame: (Vector2<f32>, Vector2<f32>),
+    gripper: &GripperGeometry,
+    params: &ImprovedParams,
+    max_angle: f32,
+) -> Option<SegmentCandidate> {
+    let n = last - first + 1;
+    if n < MIN_STRIP_POINTS {
+        return None;
+    }
+    let trim = ((n as f32 * EDGE_TRIM) as usize).min((n - 1) / 2);
+    let (lo_point, hi_point) = (strip[first + trim], strip[last - trim]);
+    let (lo, hi) = (lo_point.0, hi_point.0);
+    let width = hi - lo;
+    let opening = (width + 2.0 * params.clearance_m).min(gripper.max_opening_m);
+    let clearance = 0.5 * (opening - width);
+    if clearance < params.min_clearance_m {
+        return None;
+    }
+    // Room for each jaw's thickness before the next cluster out (a cup's other wall).
+    let room = clearance + gripper.finger_thickness_m + params.min_clearance_m;
+    if first > 0 && lo - strip[first - 1].0 < room {
+        return None;
+    }
+    if last + 1 < strip.len() && strip[last + 1].0 - hi < room {
+        return None;
+    }
+    let (u, w) = frame;
+    let xy = |p: (f32, f32)| u * p.0 + w * p.1;
+    let angles = [
+        outline.contact_angle(xy(lo_point), -u),
+        outline.contact_angle(xy(hi_point), u),
+    ];
+    if angles.iter().any(|a| *a > max_angle) {
+        return None;
+    }
+    Some(SegmentCandidate {
+        lo,
+        hi,
+        opening,
+        angles,
+    })
+}
+
+/// The footprint hashed into cells of [`NORMAL_RADIUS_M`], for the outline normal at a
+/// contact.
+struct Outline {
+    cells: HashMap<(i32, i32), Vec<Vector2<f32>>>,
+}
+
+/// Neighbourhood radius of the outline normal (m): wide enough that the Kinect's lateral noise
+/// (≈ 1.2 mm at 0.9 m) moves the normal by a few degrees only.
+const NORMAL_RADIUS_M: f32 = 0.01;
+/// Least ratio of the major to the minor spread of a contact's neighbourhood for it to count
+/// as a face: a half disc has 3.6, a quarter disc (a corner) about 1.6.
+const MIN_ELONGATION: f32 = 2.5;
+
+impl Outline {
+    fn new(points: &[Vector2<f32>]) -> Self {
+        let mut cells: HashMap<(i32, i32), Vec<Vector2<f32>>> = HashMap::new();
+        for p in points {
+            cells.entry(Self::cell(p)).or_default().push(*p);
+        }
+        Self { cells }
+    }
+
+    fn cell(p: &Vector2<f32>) -> (i32, i32) {
+        (
+            (p.x / NORMAL_RADIUS_M).floor() as i32,
+            (p.y / NORMAL_RADIUS_M).floor() as i32,
+        )
+    }
+
+    /// The angle between the direction a jaw pushes from (`outward`, unit, x, y) and the
+    /// outline's outward normal at `contact`.
+    ///
+    /// The footprint within [`NORMAL_RADIUS_M`] of the contact is a half disc at a straight
+    /// edge, a cap on a disc's rim, an arc on a thin wall: elongated along the outline, so its
+    /// least principal axis is the normal (turned outward, away from its centroid). At a corner
+    /// it is a quarter disc, nearly isotropic: no face to press on, reported as 90° (a plain
+    /// centroid direction would point along the corner's bisector and let a jaw press on a
+    /// box's corner diagonally).
+    fn contact_angle(&self, contact: Vector2<f32>, outward: Vector2<f32>) -> f32 {
+        let (cx, cy) = Self::cell(&contact);
+        let mut near: Vec<Vector2<f32>> = Vec::new();
+        for dx in -1..=1 {
+            for dy in -1..=1 {
+                near.extend(
+                    self.cells
+                        .get(&(cx + dx, cy + dy))
+                        .into_iter()
+                        .flatten()
+                        .filter(|p| {
+                            (*p - contact).norm_squared() <= NORMAL_RADIUS_M * NORMAL_RADIUS_M
+                        }),
+                );
+            }
+        }
+        if near.len() < 3 {
+            return PI / 2.0;
+        }
+        let n = near.len() as f32;
+        let mean = near.iter().sum::<Vector2<f32>>() / n;
+        let (mut sxx, mut sxy, mut syy) = (0.0, 0.0, 0.0);
+        for p in &near {
+            let d = p - mean;
+            sxx += d.x * d.x;
+            sxy += d.x * d.y;
+            syy += d.y * d.y;
+        }
+        let cov = nalgebra::Matrix2::new(sxx / n, sxy / n, sxy / n, syy / n);
+        let eig = nalgebra::SymmetricEigen::new(cov);
+        let (minor, major) = if eig.eigenvalues[0] <= eig.eigenvalues[1] {
+            (0, 1)
+        } else {
+            (1, 0)
+        };
+        if eig.eigenvalues[major] < MIN_ELONGATION * eig.eigenvalues[minor].max(1e-12) {
+            return PI / 2.0;
+        }
+        let mut normal: Vector2<f32> = eig.eigenvectors.column(minor).into_owned();
+        if normal.dot(&(contact - mean)) < 0.0 {
+            normal = -normal;
+        }
+        (outward.dot(&normal) / normal.norm())
+            .clamp(-1.0, 1.0)
+            .acos()
+    }
 }
 
 /// Centroid of the occupied cells of a grid: the footprint's centre of area, not of point

@@ -185,9 +185,11 @@ impl GraspSolver {
                 "the top of the object is a single spot: no direction to close along".into(),
             );
         };
-        // 2.2.5's "is the object small enough to be grasped", checked once up front.
+        // 2.2.5's "is the object small enough to be grasped", checked once up front for the
+        // thesis method; the footprint search may still find a rim grasp on a wide cup, so
+        // there it only names the verdict when nothing else fits.
         let least_width = least_width(&cut1);
-        if least_width > c.gripper.max_opening_m {
+        if c.method == Method::Thesis && least_width > c.gripper.max_opening_m {
             let mut o = GraspOutcome::refused(
                 GraspVerdict::TooWide,
                 format!(
@@ -280,9 +282,14 @@ impl GraspSolver {
         let mut first_refusal: Option<String> = None;
         for cand in &candidates {
             evaluated += 1;
-            if let Err(hit) =
-                check_collision_areas(&cand.points, &cut1, t.d1_col_m, t.d2_col_m, t.delta_col_m)
-            {
+            if let Err(hit) = check_collision_areas(
+                &cand.points,
+                &cut1,
+                t.d1_col_m,
+                t.d2_col_m,
+                t.delta_col_m,
+                c.evaluation.noise_allowance_m,
+            ) {
                 first_refusal.get_or_insert_with(|| {
                     format!(
                         "finger {} collision area: point ({:.3}, {:.3}, {:.3}) above the tip (algorithm 4)",
@@ -321,7 +328,18 @@ impl GraspSolver {
                 compute_ns: 0,
             };
         }
-        let (verdict, reason) = if candidates.is_empty() {
+        let (verdict, reason) = if candidates.is_empty()
+            && least_width > c.gripper.max_opening_m - 2.0 * c.improved.min_clearance_m
+        {
+            (
+                GraspVerdict::TooWide,
+                format!(
+                    "the object is at least {:.1} mm wide across its top in every direction and offers no rim; the gripper opens {:.1} mm",
+                    least_width * 1000.0,
+                    c.gripper.max_opening_m * 1000.0
+                ),
+            )
+        } else if candidates.is_empty() {
             (
                 GraspVerdict::NoCandidate,
                 format!(
@@ -376,58 +394,27 @@ fn describe(e: &GripperCollision) -> String {
     }
 }
 
-/// The least width of the points' convex hull in x, y (rotating calipers): no closing
-/// direction sees the object narrower than this.
+/// The object's least width in x, y: over closing directions every 5°, the extent of the
+/// points along it with 1 % trimmed at each end (a hull would count every stray edge point:
+/// a 60 mm box seen by the Kinect has a 67 mm hull). No direction sees it narrower.
 pub fn least_width(points: &[Point3<f32>]) -> f32 {
-    let hull = convex_hull(points.iter().map(|p| Vector2::new(p.x, p.y)).collect());
-    if hull.len() < 3 {
+    if points.len() < 3 {
         return 0.0;
     }
+    let trim = points.len() / 100;
+    let mut proj = Vec::with_capacity(points.len());
     let mut best = f32::INFINITY;
-    for i in 0..hull.len() {
-        let a = hull[i];
-        let b = hull[(i + 1) % hull.len()];
-        let e = b - a;
-        let len = e.norm();
-        if len < 1e-9 {
-            continue;
-        }
-        let far = hull
-            .iter()
-            .map(|p| (e.perp(&(p - a)) / len).abs())
-            .fold(0.0_f32, f32::max);
-        best = best.min(far);
+    for d in 0..36 {
+        let theta = std::f32::consts::PI * d as f32 / 36.0;
+        let u = Vector2::new(theta.cos(), theta.sin());
+        proj.clear();
+        proj.extend(points.iter().map(|p| p.x * u.x + p.y * u.y));
+        let lo = *proj.select_nth_unstable_by(trim, f32::total_cmp).1;
+        let hi_index = proj.len() - 1 - trim;
+        let hi = *proj.select_nth_unstable_by(hi_index, f32::total_cmp).1;
+        best = best.min(hi - lo);
     }
     best
-}
-
-/// Andrew's monotone chain; counter-clockwise, no collinear points.
-fn convex_hull(mut pts: Vec<Vector2<f32>>) -> Vec<Vector2<f32>> {
-    pts.sort_by(|a, b| a.x.total_cmp(&b.x).then(a.y.total_cmp(&b.y)));
-    pts.dedup();
-    if pts.len() < 3 {
-        return pts;
-    }
-    let cross = |o: Vector2<f32>, a: Vector2<f32>, b: Vector2<f32>| (a - o).perp(&(b - o));
-    let mut hull: Vec<Vector2<f32>> = Vec::with_capacity(pts.len() + 1);
-    for pass in 0..2 {
-        let start = hull.len();
-        let iter: Box<dyn Iterator<Item = &Vector2<f32>>> = if pass == 0 {
-            Box::new(pts.iter())
-        } else {
-            Box::new(pts.iter().rev())
-        };
-        for &p in iter {
-            while hull.len() >= start + 2
-                && cross(hull[hull.len() - 2], hull[hull.len() - 1], p) <= 0.0
-            {
-                hull.pop();
-            }
-            hull.push(p);
-        }
-        hull.pop();
-    }
-    hull
 }
 
 #[cfg(test)]
@@ -442,7 +429,11 @@ mod tests {
                 pts.push(Point3::new(i as f32 * 0.002, j as f32 * 0.002, 0.0));
             }
         }
-        assert!((least_width(&pts) - 0.04).abs() < 1e-5);
+        assert!(
+            (least_width(&pts) - 0.04).abs() < 0.001,
+            "{}",
+            least_width(&pts)
+        );
         assert_eq!(least_width(&pts[..2]), 0.0);
     }
 }

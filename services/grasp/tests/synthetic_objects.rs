@@ -192,7 +192,7 @@ fn a_fin_over_a_finger_is_refused_by_the_collision_check() {
     // The first estimate's finger 1 would come down on the fin: algorithm 4 refuses it.
     let thesis = solve(&pts, Method::Thesis);
     let first = thesis.first_estimate.unwrap();
-    let hit = grasp::evaluation::check_collision_areas(&first, &pts, 0.0025, 0.015, 0.005)
+    let hit = grasp::evaluation::check_collision_areas(&first, &pts, 0.0025, 0.015, 0.005, 0.002)
         .expect_err("the fin is in finger 1's collision area");
     assert!(fin.contains(&hit.point), "{hit:?}");
     for method in [Method::Thesis, Method::Improved] {

@@ -1,0 +1,375 @@
+//! `autodidact grasp-eval --objects MESH...`: grasp success measured in simulation, in place
+//! of the thesis' by-eye verdicts (table 4.2).
+//!
+//! Each object stands alone on the simulated table at `--trials` random poses (position on
+//! the table in front of the camera, any heading, upright). Per trial: the Kinect view is
+//! rendered (with its noise model), the perception chain segments and tracks the object, the
+//! solver computes a grasp from the full-resolution crop, and the world model checks it:
+//!
+//! 1. approach: the PG70's palm and open jaws (parry3d cuboids), swept down from the
+//!    approach height, must not touch the true mesh or the table;
+//! 2. close: both jaws touch, the contacts are inside the friction cone, the grip neither
+//!    slips nor lets the object turn out about the grip axis (`sim::world`);
+//! 3. lift by 10 cm: the object comes along.
+//!
+//! An entry of `--objects` is a mesh file (`.obj`, `.ply`, in metres, +z up, origin at the
+//! bottom) or a scene file (`.toml`): each of its objects is evaluated on its own, with the
+//! scene's mesh orientation, scale and mass.
+
+use std::collections::BTreeMap;
+use std::path::Path;
+
+use grasp::config::GraspConfig;
+use grasp::gripper_collision::GripperBody;
+use grasp::solver::{GraspRequest, GraspSolver};
+use nalgebra::{Isometry3, Point3, Translation3, UnitQuaternion, Vector3};
+use parry3d::math::{Pose, Vector as GlamVec};
+use parry3d::shape::TriMesh;
+use perception::config::PerceptionConfig;
+use perception::pipeline::{FrameInput, InputFrame, Perception};
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use serde::Serialize;
+use sim::render::KinectSim;
+use sim::scene::{Scene, load_scene, parse_scene};
+use sim::truth::render_scene;
+use sim::world::World;
+
+use crate::grasp_cmd::verdict_name;
+
+/// Where objects are put: x, y ranges on the table (base frame, m).
+const X_RANGE_M: (f32, f32) = (0.55, 0.85);
+const Y_RANGE_M: (f32, f32) = (-0.2, 0.2);
+/// How far the gripper lifts the object (m).
+const LIFT_M: f32 = 0.1;
+
+pub struct EvalOptions<'a> {
+    pub objects: &'a [String],
+    pub trials: usize,
+    pub seed: u64,
+    pub config: GraspConfig,
+    /// Write the object cloud of every failed trial here (PCD, base frame), for
+    /// `autodidact grasp` to look at.
+    pub dump: Option<&'a Path>,
+}
+
+#[derive(Debug, Serialize)]
+pub struct ObjectReport {
+    pub mesh: String,
+    pub trials: usize,
+    pub successes: usize,
+    pub success_rate: f64,
+    pub failures: BTreeMap<String, usize>,
+    pub compute_ms_median: f64,
+    pub compute_ms_max: f64,
+}
+
+#[derive(Debug, Serialize)]
+pub struct EvalReport {
+    pub method: &'static str,
+    pub trials_per_object: usize,
+    pub seed: u64,
+    pub overall_success_rate: f64,
+    pub compute_ms_median: f64,
+    pub compute_ms_max: f64,
+    pub objects: Vec<ObjectReport>,
+}
+
+/// One object to evaluate: a one-object scene.
+struct EvalObject {
+    name: String,
+    scene: Scene,
+    /// The true mesh for the approach check, object frame.
+    shape: TriMesh,
+}
+
+fn load_objects(entries: &[String]) -> Result<Vec<EvalObject>, String> {
+    let mut out = Vec::new();
+    for entry in entries {
+        let path = Path::new(entry);
+        let is_scene = path.extension().and_then(|e| e.to_str()) == Some("toml");
+        let scene = if is_scene {
+            load_scene(path).map_err(|e| e.to_string())?
+        } else {
+            let abs = std::fs::canonicalize(path).map_err(|e| format!("{entry}: {e}"))?;
+            let name = path
+                .file_stem()
+                .and_then(|s| s.to_str())
+                .unwrap_or("object")
+                .to_string();
+            let text = format!(
+                "[[objects]]\nname = {name:?}\nmesh = {:?}\nposition_m = [0.7, 0.0]\n",
+                abs.display().to_string()
+            );
+            parse_scene(&text, &abs.with_extension("grasp-eval.toml"))
+                .map_err(|e| format!("{entry}: {e}"))?
+        };
+        for object in &scene.objects {
+            let mut single = scene.clone();
+            let mut o = object.clone();
+            o.label = 1;
+            single.objects = vec![o];
+            let shape = TriMesh::new(
+                object
+                    .mesh
+                    .vertices
+                    .iter()
+                    .map(|v| GlamVec::new(v[0], v[1], v[2]))
+                    .collect(),
+                object.mesh.triangles.clone(),
+            )
+            .map_err(|e| format!("{entry}: {}: mesh: {e:?}", object.name))?;
+            out.push(EvalObject {
+                name: if is_scene {
+                    format!("{entry}#{}", object.name)
+                } else {
+                    entry.clone()
+                },
+                scene: single,
+                shape,
+            });
+        }
+    }
+    if out.is_empty() {
+        return Err("--objects: no objects to evaluate".into());
+    }
+    Ok(out)
+}
+
+/// Runs the evaluation.
+pub fn grasp_eval(opts: &EvalOptions<'_>) -> Result<EvalReport, String> {
+    if opts.trials == 0 {
+        return Err("--trials must be at least 1".into());
+    }
+    let objects = load_objects(opts.objects)?;
+    let solver = GraspSolver::new(opts.config.clone());
+    let mut all_ms = Vec::new();
+    let mut reports = Vec::new();
+    let mut successes_total = 0;
+    for (k, object) in objects.iter().enumerate() {
+        let mut failures = BTreeMap::new();
+        let mut successes = 0;
+        let mut ms = Vec::new();
+        for trial in 0..opts.trials {
+            let trial_seed = opts
+                .seed
+                .wrapping_mul(0x9E37_79B9_7F4A_7C15)
+                .wrapping_add((k as u64) << 32 | trial as u64);
+            let mut seen = Vec::new();
+            match run_trial(object, &solver, trial_seed, &mut ms, &mut seen) {
+                Ok(()) => successes += 1,
+                Err(reason) => {
+                    if let Some(dir) = opts.dump
+                        && !seen.is_empty()
+                    {
+                        dump_cloud(dir, &object.name, trial, &reason, &seen)?;
+                    }
+                    *failures.entry(reason).or_insert(0) += 1
+                }
+            }
+        }
+        successes_total += successes;
+        all_ms.extend_from_slice(&ms);
+        reports.push(ObjectReport {
+            mesh: object.name.clone(),
+            trials: opts.trials,
+            successes,
+            success_rate: successes as f64 / opts.trials as f64,
+            failures,
+            compute_ms_median: median(&mut ms),
+            compute_ms_max: ms.iter().copied().fold(0.0, f64::max),
+        });
+    }
+    Ok(EvalReport {
+        method: opts.config.method.name(),
+        trials_per_object: opts.trials,
+        seed: opts.seed,
+        overall_success_rate: successes_total as f64 / (opts.trials * objects.len()) as f64,
+        compute_ms_median: median(&mut all_ms),
+        compute_ms_max: all_ms.iter().copied().fold(0.0, f64::max),
+        objects: reports,
+    })
+}
+
+fn median(v: &mut [f64]) -> f64 {
+    if v.is_empty() {
+        return 0.0;
+    }
+    v.sort_by(f64::total_cmp);
+    v[v.len() / 2]
+}
+
+/// One trial; the failure reason as a stable key.
+fn run_trial(
+    object: &EvalObject,
+    solver: &GraspSolver,
+    seed: u64,
+    compute_ms: &mut Vec<f64>,
+    seen: &mut Vec<Point3<f32>>,
+) -> Result<(), String> {
+    let scene = &object.scene;
+    let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    let x = rng.random_range(X_RANGE_M.0..X_RANGE_M.1);
+    let y = rng.random_range(Y_RANGE_M.0..Y_RANGE_M.1);
+    let yaw = rng.random_range(0.0..std::f32::consts::TAU);
+    let top = scene.table.top_z_m;
+    let pose = Isometry3::from_parts(
+        Translation3::new(x, y, top),
+        UnitQuaternion::from_axis_angle(&Vector3::z_axis(), yaw),
+    );
+
+    // See it.
+    let mut sensor = KinectSim::new(scene.camera.clone(), seed);
+    let frame = render_scene(&mut sensor, scene, &[pose]);
+    let mut perception = Perception::new(PerceptionConfig::default());
+    let result = perception
+        .process(&FrameInput {
+            points: &frame.cloud.points,
+            width: frame.cloud.width,
+            height: frame.cloud.height,
+            frame: InputFrame::Base,
+        })
+        .map_err(|e| format!("perception_error: {e}"))?;
+    if result.track.and_then(|t| t.candidate).is_none() {
+        return Err("perception_no_object".into());
+    }
+    seen.extend(
+        perception
+            .full_resolution()
+            .iter()
+            .map(|p| Point3::new(p.x, p.y, p.z)),
+    );
+    let points = &seen[..];
+    let table_z = result.table.map(|plane| {
+        let n = plane.normal;
+        -(plane.d + n.x * x + n.y * y) / n.z
+    });
+
+    // Grasp it.
+    let outcome = solver.solve(&GraspRequest {
+        points,
+        table_z_m: table_z,
+    });
+    compute_ms.push(outcome.compute_ns as f64 / 1e6);
+    let Some(g) = outcome.grasp else {
+        return Err(format!("not_graspable_{}", verdict_name(outcome.verdict)));
+    };
+
+    // 1. Approach from above: the true mesh and the table.
+    let config = solver.config();
+    let swept = GripperBody::new(
+        &config.gripper,
+        g.opening_m,
+        0.0,
+        config.evaluation.approach_height_m,
+    );
+    let object_pose: Pose = pose.into();
+    for (part, centre, cuboid) in swept.parts() {
+        let part_pose: Pose = (g.pose * Translation3::from(centre)).into();
+        let hit =
+            parry3d::query::intersection_test(&part_pose, cuboid, &object_pose, &object.shape)
+                .map_or(true, |i| i.intersecting);
+        if hit {
+            return Err(format!(
+                "approach_hits_object_{}",
+                part.name().replace(' ', "_")
+            ));
+        }
+    }
+    if GripperBody::new(&config.gripper, g.opening_m, 0.0, 0.0).touches_table(&g.pose, top) {
+        return Err("approach_hits_table".into());
+    }
+
+    // 2. Close.
+    let mut world = World::from_scene(scene).map_err(|e| format!("world_error: {e}"))?;
+    world
+        .set_object_pose(0, pose)
+        .map_err(|e| format!("world_error: {e}"))?;
+    world
+        .set_gripper(g.pose, g.opening_m.min(world.gripper_model().max_opening_m))
+        .map_err(|e| format!("world_error: {e}"))?;
+    world
+        .close_gripper()
+        .map_err(|f| format!("world_{}", failure_key(&f)))?;
+
+    // 3. Lift.
+    let lifted = Translation3::new(0.0, 0.0, LIFT_M) * g.pose;
+    world
+        .move_gripper(lifted)
+        .map_err(|e| format!("world_error: {e}"))?;
+    let rose = world.object_pose(0).map_or(0.0, |p| p.translation.z - top);
+    if world.held() != Some(0) || (rose - LIFT_M).abs() > 0.01 {
+        return Err("not_lifted".into());
+    }
+    Ok(())
+}
+
+fn dump_cloud(
+    dir: &Path,
+    object: &str,
+    trial: usize,
+    reason: &str,
+    points: &[Point3<f32>],
+) -> Result<(), String> {
+    std::fs::create_dir_all(dir).map_err(|e| format!("{}: {e}", dir.display()))?;
+    let stem: String = object
+        .chars()
+        .map(|c| if c.is_alphanumeric() { c } else { '_' })
+        .collect();
+    let file = dir.join(format!("{stem}_{trial:03}_{reason}.pcd"));
+    let cloud = cloud_io::PointCloud::unorganized(
+        points
+            .iter()
+            .map(|p| shared_types::PointXYZRGB::new(p.x, p.y, p.z, 0))
+            .collect(),
+    );
+    cloud_io::pcd::write(&file, &cloud, cloud_io::pcd::Encoding::Binary)
+        .map_err(|e| format!("{}: {e}", file.display()))
+}
+
+/// `OutsideFrictionCone { .. }` → `outside_friction_cone`.
+fn failure_key(f: &sim::world::GraspFailure) -> String {
+    let debug = format!("{f:?}");
+    let name: String = debug.chars().take_while(|c| c.is_alphanumeric()).collect();
+    let mut key = String::new();
+    for (i, c) in name.chars().enumerate() {
+        if c.is_uppercase() {
+            if i > 0 {
+                key.push('_');
+            }
+            key.extend(c.to_lowercase());
+        } else {
+            key.push(c);
+        }
+    }
+    key
+}
+
+/// The report as a table.
+pub fn render_text(r: &EvalReport) -> String {
+    let mut s = format!(
+        "grasp-eval: method {}, {} trials per object, seed {}\n",
+        r.method, r.trials_per_object, r.seed
+    );
+    for o in &r.objects {
+        s.push_str(&format!(
+            "  {:<55} {:>3}/{:<3} {:>5.1}%  grasp {:.2} ms median, {:.2} max\n",
+            o.mesh,
+            o.successes,
+            o.trials,
+            o.success_rate * 100.0,
+            o.compute_ms_median,
+            o.compute_ms_max
+        ));
+        for (reason, n) in &o.failures {
+            s.push_str(&format!("      {n:>3} × {reason}\n"));
+        }
+    }
+    s.push_str(&format!(
+        "overall {:.1}%; grasp compute {:.2} ms median, {:.2} ms max\n",
+        r.overall_success_rate * 100.0,
+        r.compute_ms_median,
+        r.compute_ms_max
+    ));
+    s
+}

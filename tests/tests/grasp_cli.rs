@@ -1,0 +1,199 @@
+//! `autodidact grasp` on object files and `autodidact grasp-eval` in simulation: the JSON
+//! keys the issue names, real objects, and refusals.
+
+use std::path::Path;
+use std::process::{Command, Output};
+use std::time::Duration;
+
+use autodidact_tests::*;
+use shared_types::PointXYZRGB;
+
+fn run(args: &[&str]) -> Output {
+    let scratch = TempDir::new(&format!("grasp_cli_{}", args.len()));
+    let (out, err) = (scratch.path().join("stdout"), scratch.path().join("stderr"));
+    let mut child = ChildGuard::spawn(
+        "autodidact",
+        Command::new(bin("autodidact"))
+            .args(args)
+            .stdout(std::fs::File::create(&out).unwrap())
+            .stderr(std::fs::File::create(&err).unwrap()),
+    )
+    .unwrap();
+    let status = child
+        .wait_timeout(Duration::from_secs(300))
+        .expect("autodidact finishes");
+    Output {
+        status,
+        stdout: std::fs::read(&out).unwrap(),
+        stderr: std::fs::read(&err).unwrap(),
+    }
+}
+
+fn json(args: &[&str]) -> serde_json::Value {
+    let o = run(args);
+    assert!(
+        o.status.success(),
+        "{args:?}: {}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    let text = String::from_utf8_lossy(&o.stdout);
+    serde_json::from_str(&text).unwrap_or_else(|e| panic!("{e}: {text}"))
+}
+
+/// The top and the camera-facing side of a 5 cm × 12 cm × 10 cm box on a table at z = 0.5.
+fn write_box(path: &Path, width_m: f32) {
+    let mut points = Vec::new();
+    let n = (width_m / 0.002) as i32;
+    for j in 0..=60 {
+        let y = -0.06 + j as f32 * 0.002;
+        for i in 0..=n {
+            points.push(PointXYZRGB::new(
+                0.7 - width_m / 2.0 + i as f32 * 0.002,
+                y,
+                0.6,
+                0,
+            ));
+        }
+        for k in 0..50 {
+            points.push(PointXYZRGB::new(
+                0.7 - width_m / 2.0,
+                y,
+                0.5 + k as f32 * 0.002,
+                0,
+            ));
+        }
+    }
+    cloud_io::pcd::write(
+        path,
+        &cloud_io::PointCloud::unorganized(points),
+        cloud_io::pcd::Encoding::Binary,
+    )
+    .unwrap();
+}
+
+#[test]
+fn grasp_json_has_the_documented_keys_for_both_methods() {
+    let dir = TempDir::new("grasp_cli_box");
+    let file = dir.path().join("box.pcd");
+    write_box(&file, 0.05);
+    for method in ["improved", "thesis"] {
+        let v = json(&[
+            "grasp",
+            file.to_str().unwrap(),
+            "--method",
+            method,
+            "--json",
+        ]);
+        assert_eq!(v["verdict"], "graspable", "{method}: {v}");
+        assert_eq!(v["path"], "surface", "{method}: {v}");
+        assert_eq!(v["method"], method);
+        let tcp: Vec<f64> = serde_json::from_value(v["tcp"].clone()).unwrap();
+        assert!((tcp[0] - 0.7).abs() < 0.015 && tcp[1].abs() < 0.015, "{v}");
+        assert!(tcp[2] > 0.55 && tcp[2] < 0.6, "{v}");
+        let q: Vec<f64> = serde_json::from_value(v["orientation"].clone()).unwrap();
+        assert!((q.iter().map(|x| x * x).sum::<f64>() - 1.0).abs() < 1e-4);
+        for key in ["tip1", "tip2"] {
+            assert_eq!(v[key].as_array().unwrap().len(), 3, "{key}");
+        }
+        let quality = v["quality"].as_f64().unwrap();
+        assert!((0.0..=1.0).contains(&quality));
+        assert!(v["compute_ms"].as_f64().unwrap() > 0.0);
+    }
+    // Text output names the verdict.
+    let o = run(&["grasp", file.to_str().unwrap()]);
+    assert!(String::from_utf8_lossy(&o.stdout).starts_with("graspable"));
+}
+
+#[test]
+fn grasp_refuses_a_wide_object_and_a_bad_file_clearly() {
+    let dir = TempDir::new("grasp_cli_refuse");
+    let wide = dir.path().join("wide.pcd");
+    write_box(&wide, 0.09);
+    let v = json(&["grasp", wide.to_str().unwrap(), "--json"]);
+    assert_eq!(v["verdict"], "not_graspable");
+    assert_eq!(v["detail"], "too_wide");
+    assert!(v["tcp"].is_null());
+    assert!(v["reason"].as_str().unwrap().contains("mm wide"), "{v}");
+
+    let bad = dir.path().join("bad.pcd");
+    std::fs::write(&bad, "not a point cloud\n").unwrap();
+    let o = run(&["grasp", bad.to_str().unwrap()]);
+    assert!(!o.status.success());
+    assert!(String::from_utf8_lossy(&o.stderr).contains("bad.pcd"));
+    let o = run(&["grasp", wide.to_str().unwrap(), "--method", "magic"]);
+    assert!(!o.status.success());
+    assert!(String::from_utf8_lossy(&o.stderr).contains("--method magic"));
+}
+
+#[test]
+fn grasp_finds_a_grasp_on_the_krylon_can() {
+    // GPD's tutorial object: a 5.6 cm spray can, axis along z, centred at the origin.
+    let Some(file) = data_file("krylon.pcd") else {
+        return;
+    };
+    let v = json(&["grasp", file.to_str().unwrap(), "--json"]);
+    assert_eq!(v["verdict"], "graspable", "{v}");
+    let tcp: Vec<f64> = serde_json::from_value(v["tcp"].clone()).unwrap();
+    assert!(tcp[0].hypot(tcp[1]) < 0.01, "through the can's axis: {v}");
+    assert!(tcp[2] > 0.0 && tcp[2] < 0.049, "below the top: {v}");
+}
+
+#[test]
+fn grasp_eval_reports_rates_and_reasons_in_json() {
+    let dir = TempDir::new("grasp_cli_eval");
+    let scene = dir.path().join("objects.toml");
+    std::fs::write(
+        &scene,
+        "[[objects]]\nname = \"block\"\nprimitive = { kind = \"box\", size_m = [0.05, 0.05, 0.06] }\nposition_m = [0.7, 0.0]\n\
+         [[objects]]\nname = \"slab\"\nprimitive = { kind = \"box\", size_m = [0.12, 0.12, 0.04] }\nposition_m = [0.7, 0.3]\n",
+    )
+    .unwrap();
+    let v = json(&[
+        "grasp-eval",
+        "--objects",
+        scene.to_str().unwrap(),
+        "--trials",
+        "3",
+        "--seed",
+        "5",
+        "--json",
+    ]);
+    let objects = v["objects"].as_array().unwrap();
+    assert_eq!(objects.len(), 2, "{v}");
+    for key in [
+        "overall_success_rate",
+        "compute_ms_median",
+        "compute_ms_max",
+    ] {
+        assert!(v[key].as_f64().is_some(), "{key}: {v}");
+    }
+    let block = &objects[0];
+    assert!(block["mesh"].as_str().unwrap().ends_with("#block"));
+    assert_eq!(block["trials"], 3);
+    assert_eq!(block["successes"], 3, "a 5 cm block is always held: {v}");
+    assert_eq!(block["success_rate"], 1.0);
+    // A 12 cm slab never fits the 68 mm gripper; the reason is counted.
+    let slab = &objects[1];
+    assert_eq!(slab["successes"], 0, "{v}");
+    let failures = slab["failures"].as_object().unwrap();
+    assert_eq!(
+        failures.values().map(|n| n.as_u64().unwrap()).sum::<u64>(),
+        3
+    );
+    assert!(
+        failures.keys().all(|k| k.starts_with("not_graspable")),
+        "{v}"
+    );
+    let rate = v["overall_success_rate"].as_f64().unwrap();
+    assert!((rate - 0.5).abs() < 1e-9, "{rate}");
+
+    let o = run(&[
+        "grasp-eval",
+        "--objects",
+        "/nonexistent.obj",
+        "--trials",
+        "1",
+    ]);
+    assert!(!o.status.success());
+    assert!(String::from_utf8_lossy(&o.stderr).contains("/nonexistent.obj"));
+}
