@@ -51,6 +51,8 @@ pub struct EvalOptions<'a> {
     /// Write the object cloud of every failed trial here (PCD, base frame), for
     /// `autodidact grasp` to look at.
     pub dump: Option<&'a Path>,
+    /// Print the world model's account of every failed close to stderr.
+    pub verbose: bool,
 }
 
 #[derive(Debug, Serialize)]
@@ -151,12 +153,16 @@ pub fn grasp_eval(opts: &EvalOptions<'_>) -> Result<EvalReport, String> {
         let mut successes = 0;
         let mut ms = Vec::new();
         for trial in 0..opts.trials {
-            let trial_seed = opts
-                .seed
-                .wrapping_mul(0x9E37_79B9_7F4A_7C15)
-                .wrapping_add((k as u64) << 32 | trial as u64);
+            let trial_seed = trial_seed(opts.seed, k, trial);
             let mut seen = Vec::new();
-            match run_trial(object, &solver, trial_seed, &mut ms, &mut seen) {
+            match run_trial(
+                object,
+                &solver,
+                trial_seed,
+                &mut ms,
+                &mut seen,
+                opts.verbose,
+            ) {
                 Ok(()) => successes += 1,
                 Err(reason) => {
                     if let Some(dir) = opts.dump
@@ -200,13 +206,15 @@ fn median(v: &mut [f64]) -> f64 {
 }
 
 /// One trial; the failure reason as a stable key.
-fn run_trial(
-    object: &EvalObject,
-    solver: &GraspSolver,
-    seed: u64,
-    compute_ms: &mut Vec<f64>,
-    seen: &mut Vec<Point3<f32>>,
-) -> Result<(), String> {
+/// One trial's view of the object: the pose it was put at, the full-resolution cloud
+/// perception cut out (into `seen`), and the table height under it.
+struct View {
+    pose: Isometry3<f32>,
+    table_z: Option<f32>,
+}
+
+/// Puts the object at the trial's random pose, renders the Kinect frame and runs perception.
+fn see(object: &EvalObject, seed: u64, seen: &mut Vec<Point3<f32>>) -> Result<View, String> {
     let scene = &object.scene;
     let mut rng = ChaCha8Rng::seed_from_u64(seed);
     let x = rng.random_range(X_RANGE_M.0..X_RANGE_M.1);
@@ -217,8 +225,6 @@ fn run_trial(
         Translation3::new(x, y, top),
         UnitQuaternion::from_axis_angle(&Vector3::z_axis(), yaw),
     );
-
-    // See it.
     let mut sensor = KinectSim::new(scene.camera.clone(), seed);
     let frame = render_scene(&mut sensor, scene, &[pose]);
     let mut perception = Perception::new(PerceptionConfig::default());
@@ -239,11 +245,31 @@ fn run_trial(
             .iter()
             .map(|p| Point3::new(p.x, p.y, p.z)),
     );
-    let points = &seen[..];
     let table_z = result.table.map(|plane| {
         let n = plane.normal;
         -(plane.d + n.x * x + n.y * y) / n.z
     });
+    Ok(View { pose, table_z })
+}
+
+/// The seed of trial `trial` of object `k`.
+fn trial_seed(seed: u64, k: usize, trial: usize) -> u64 {
+    seed.wrapping_mul(0x9E37_79B9_7F4A_7C15)
+        .wrapping_add(((k as u64) << 32) | trial as u64)
+}
+
+fn run_trial(
+    object: &EvalObject,
+    solver: &GraspSolver,
+    seed: u64,
+    compute_ms: &mut Vec<f64>,
+    seen: &mut Vec<Point3<f32>>,
+    verbose: bool,
+) -> Result<(), String> {
+    let View { pose, table_z } = see(object, seed, seen)?;
+    let points = &seen[..];
+    let top = object.scene.table.top_z_m;
+    let scene = &object.scene;
 
     // Grasp it.
     let outcome = solver.solve(&GraspRequest {
@@ -288,9 +314,17 @@ fn run_trial(
     world
         .set_gripper(g.pose, g.opening_m.min(world.gripper_model().max_opening_m))
         .map_err(|e| format!("world_error: {e}"))?;
-    world
-        .close_gripper()
-        .map_err(|f| format!("world_{}", failure_key(&f)))?;
+    world.close_gripper().map_err(|f| {
+        if verbose {
+            eprintln!(
+                "{}: seed {seed}: {f} (TCP {:?}, opening {:.1} mm)",
+                object.name,
+                g.points.tcp,
+                g.opening_m * 1000.0
+            );
+        }
+        format!("world_{}", failure_key(&f))
+    })?;
 
     // 3. Lift.
     let lifted = Translation3::new(0.0, 0.0, LIFT_M) * g.pose;
@@ -370,6 +404,148 @@ pub fn render_text(r: &EvalReport) -> String {
         r.overall_success_rate * 100.0,
         r.compute_ms_median,
         r.compute_ms_max
+    ));
+    s
+}
+
+/// `autodidact bench grasp`: the solver timed on the clouds grasp-eval's trials see, both
+/// methods side by side on the same clouds.
+#[derive(Debug, Serialize)]
+pub struct BenchReport {
+    pub clouds: usize,
+    pub repeat: usize,
+    pub methods: Vec<MethodTimes>,
+    /// Median solve time of "thesis" over "improved".
+    pub thesis_over_improved: f64,
+}
+
+#[derive(Debug, Serialize)]
+pub struct MethodTimes {
+    pub method: &'static str,
+    pub total_ms_p50: f64,
+    pub total_ms_p99: f64,
+    pub total_ms_max: f64,
+    /// Median of the per-cloud medians, per stage.
+    pub stage_ms_p50: BTreeMap<&'static str, f64>,
+    /// Largest per-cloud median over the objects, and which object it was.
+    pub worst_object_ms_p50: f64,
+    pub worst_object: String,
+}
+
+pub fn bench_grasp(
+    objects: &[String],
+    trials: usize,
+    repeat: usize,
+    seed: u64,
+    config: &GraspConfig,
+) -> Result<BenchReport, String> {
+    if trials == 0 || repeat == 0 {
+        return Err("--trials and --repeat must be at least 1".into());
+    }
+    let loaded = load_objects(objects)?;
+    // The clouds first, so both methods time exactly the same input.
+    let mut clouds: Vec<(String, Vec<Point3<f32>>, Option<f32>)> = Vec::new();
+    for (k, object) in loaded.iter().enumerate() {
+        for trial in 0..trials {
+            let mut seen = Vec::new();
+            if let Ok(view) = see(object, trial_seed(seed, k, trial), &mut seen) {
+                clouds.push((object.name.clone(), seen, view.table_z));
+            }
+        }
+    }
+    if clouds.is_empty() {
+        return Err("perception found none of the objects".into());
+    }
+    let mut methods = Vec::new();
+    for method in [
+        grasp::config::Method::Improved,
+        grasp::config::Method::Thesis,
+    ] {
+        let solver = GraspSolver::new(GraspConfig {
+            method,
+            ..config.clone()
+        });
+        let mut totals = Vec::new();
+        let mut per_cloud: Vec<[f64; 5]> = Vec::new();
+        let mut per_object: BTreeMap<String, Vec<f64>> = BTreeMap::new();
+        for (name, points, table_z) in &clouds {
+            let mut runs: Vec<[f64; 5]> = (0..repeat)
+                .map(|_| {
+                    let o = solver.solve(&GraspRequest {
+                        points,
+                        table_z_m: *table_z,
+                    });
+                    let s = o.stages;
+                    [
+                        o.compute_ns as f64 / 1e6,
+                        s.prepare_ns as f64 / 1e6,
+                        s.first_estimate_ns as f64 / 1e6,
+                        s.candidates_ns as f64 / 1e6,
+                        s.evaluation_ns as f64 / 1e6,
+                    ]
+                })
+                .collect();
+            totals.extend(runs.iter().map(|r| r[0]));
+            runs.sort_by(|a, b| a[0].total_cmp(&b[0]));
+            let med = runs[runs.len() / 2];
+            per_object.entry(name.clone()).or_default().push(med[0]);
+            per_cloud.push(med);
+        }
+        totals.sort_by(f64::total_cmp);
+        let pct = |q: f64| totals[((totals.len() - 1) as f64 * q).round() as usize];
+        let mut stage_ms_p50 = BTreeMap::new();
+        for (i, name) in ["prepare", "first_estimate", "candidates", "evaluation"]
+            .iter()
+            .enumerate()
+        {
+            let mut v: Vec<f64> = per_cloud.iter().map(|c| c[i + 1]).collect();
+            stage_ms_p50.insert(*name, median(&mut v));
+        }
+        let (worst_object, worst) = per_object
+            .iter_mut()
+            .map(|(n, v)| (n.clone(), median(v)))
+            .max_by(|a, b| a.1.total_cmp(&b.1))
+            .unwrap_or_default();
+        methods.push(MethodTimes {
+            method: method.name(),
+            total_ms_p50: pct(0.5),
+            total_ms_p99: pct(0.99),
+            total_ms_max: pct(1.0),
+            stage_ms_p50,
+            worst_object_ms_p50: worst,
+            worst_object,
+        });
+    }
+    let ratio = methods[1].total_ms_p50 / methods[0].total_ms_p50.max(1e-9);
+    Ok(BenchReport {
+        clouds: clouds.len(),
+        repeat,
+        methods,
+        thesis_over_improved: ratio,
+    })
+}
+
+pub fn render_bench(r: &BenchReport) -> String {
+    let mut s = format!(
+        "bench grasp: {} clouds × {} solves, one thread\n",
+        r.clouds, r.repeat
+    );
+    for m in &r.methods {
+        s.push_str(&format!(
+            "  {:<9} total p50 {:.2} ms, p99 {:.2}, max {:.2}; stages p50:",
+            m.method, m.total_ms_p50, m.total_ms_p99, m.total_ms_max
+        ));
+        for (k, v) in &m.stage_ms_p50 {
+            s.push_str(&format!(" {k} {v:.2}"));
+        }
+        s.push_str(&format!(
+            "; slowest object {} at {:.2} ms p50\n",
+            m.worst_object, m.worst_object_ms_p50
+        ));
+    }
+    s.push_str(&format!(
+        "  thesis / improved (p50): {:.2}\n",
+        r.thesis_over_improved
     ));
     s
 }

@@ -131,6 +131,9 @@ enum Cmd {
         /// Write each failed trial's object cloud here (PCD, base frame).
         #[arg(long)]
         dump: Option<PathBuf>,
+        /// Print the world model's account of each failed close (angles, forces).
+        #[arg(long)]
+        verbose: bool,
         #[arg(long)]
         json: bool,
     },
@@ -213,6 +216,25 @@ enum BenchCmd {
         json: bool,
     },
     /// Time per simulated Kinect frame on one thread (render, shadow, noise).
+    /// Time the grasp solver on the clouds grasp-eval's trials see, both methods side by
+    /// side: total and per-stage p50 / p99 / max on one thread.
+    Grasp {
+        /// Mesh or scene files, as for grasp-eval.
+        #[arg(long, num_args = 1.., required = true)]
+        objects: Vec<String>,
+        #[arg(long, default_value_t = 10)]
+        trials: usize,
+        /// Solves per cloud.
+        #[arg(long, default_value_t = 20)]
+        repeat: usize,
+        #[arg(long, default_value_t = 1)]
+        seed: u64,
+        /// Grasp config (default: the built-in defaults).
+        #[arg(long)]
+        config: Option<PathBuf>,
+        #[arg(long)]
+        json: bool,
+    },
     Sim {
         /// Scene (default: the Stanford bunny, 16k triangles, on a table).
         #[arg(long)]
@@ -393,6 +415,7 @@ fn run(cli: Cli) -> Result<(), String> {
             config,
             method,
             dump,
+            verbose,
             json,
         } => {
             let config = grasp_cmd::load_config(config.as_deref(), method.as_deref())?;
@@ -402,6 +425,7 @@ fn run(cli: Cli) -> Result<(), String> {
                 seed,
                 config,
                 dump: dump.as_deref(),
+                verbose,
             })?;
             if json {
                 println!(
@@ -478,6 +502,29 @@ fn run(cli: Cli) -> Result<(), String> {
                 println!("{}", serde_json::to_string(&r).map_err(|e| e.to_string())?);
             } else {
                 bench_perception::print(&r);
+            }
+            Ok(())
+        }
+        Cmd::Bench {
+            bench:
+                BenchCmd::Grasp {
+                    objects,
+                    trials,
+                    repeat,
+                    seed,
+                    config,
+                    json,
+                },
+        } => {
+            let config = grasp_cmd::load_config(config.as_deref(), None)?;
+            let report = grasp_eval::bench_grasp(&objects, trials, repeat, seed, &config)?;
+            if json {
+                println!(
+                    "{}",
+                    serde_json::to_string_pretty(&report).map_err(|e| e.to_string())?
+                );
+            } else {
+                print!("{}", grasp_eval::render_bench(&report));
             }
             Ok(())
         }

@@ -77,11 +77,8 @@ pub fn footprint_search(
 ) -> FootprintSearch {
     let depth = params.depth_fraction * gripper.finger_length_m;
     let tip_z = (z_max - depth).max(table_z_m + table_clearance_m + 0.001);
-    let footprint: Vec<Vector2<f32>> = points
-        .iter()
-        .filter(|p| p.z >= tip_z)
-        .map(|p| Vector2::new(p.x, p.y))
-        .collect();
+    let above: Vec<&Point3<f32>> = points.iter().filter(|p| p.z >= tip_z).collect();
+    let footprint: Vec<Vector2<f32>> = above.iter().map(|p| Vector2::new(p.x, p.y)).collect();
     let mut search = FootprintSearch {
         candidates: Vec::new(),
         tip_z_m: tip_z,
@@ -90,13 +87,15 @@ pub fn footprint_search(
         return search;
     }
     let centroid = cell_centroid(&footprint, params.footprint_cell_m);
-    let outline = Outline::new(&footprint);
+    let mut outline = Outline::new(&footprint);
     let max_angle = params.max_contact_angle_deg.to_radians();
     let half_jaw = 0.5 * gripper.finger_width_m;
     // A jaw fits into a gap of the outline that holds its thickness and a clearance each side.
     let gap_min = gripper.finger_thickness_m + 2.0 * params.min_clearance_m;
-    let mut proj: Vec<(f32, f32)> = Vec::with_capacity(footprint.len());
-    let mut strip: Vec<(f32, f32)> = Vec::new();
+    let mut proj: Vec<(f32, f32, f32)> = Vec::with_capacity(footprint.len());
+    let mut strip: Vec<(f32, f32, f32)> = Vec::new();
+    let mut scratch: Vec<(f32, f32, f32)> = Vec::new();
+    let jaw_mid_z = tip_z + 0.5 * gripper.finger_length_m;
     for d in 0..params.directions {
         let theta = PI * d as f32 / params.directions as f32;
         let u = Vector2::new(theta.cos(), theta.sin());
@@ -104,8 +103,13 @@ pub fn footprint_search(
         let c_a = centroid.dot(&u);
         let c_b = centroid.dot(&w);
         proj.clear();
-        proj.extend(footprint.iter().map(|p| (p.dot(&w), p.dot(&u))));
-        proj.sort_by(|a, b| a.0.total_cmp(&b.0));
+        proj.extend(
+            above
+                .iter()
+                .zip(&footprint)
+                .map(|(p, f)| (f.dot(&w), f.dot(&u), p.z)),
+        );
+        sort_by_key_binned(&mut proj, &mut scratch, |q| q.0);
         let (b_lo, b_hi) = (proj[0].0, proj[proj.len() - 1].0);
         let lines = ((b_hi - b_lo) / params.line_step_m).floor() as i32;
         let first = b_lo + 0.5 * ((b_hi - b_lo) - lines as f32 * params.line_step_m);
@@ -118,12 +122,18 @@ pub fn footprint_search(
             }
             // The strip along the closing axis: (a, b), sorted by a.
             strip.clear();
-            strip.extend(proj[start..end].iter().map(|&(b, a)| (a, b)));
-            strip.sort_by(|x, y| x.0.total_cmp(&y.0));
+            strip.extend(proj[start..end].iter().map(|&(b, a, z)| (a, b, z)));
+            sort_by_key_binned(&mut strip, &mut scratch, |q| q.0);
             for seg in segments(&strip, gap_min) {
-                let Some(c) =
-                    segment_candidate(&outline, &strip, seg, (u, w), gripper, params, max_angle)
-                else {
+                let Some(c) = segment_candidate(
+                    &mut outline,
+                    &strip,
+                    seg,
+                    (u, w, jaw_mid_z),
+                    gripper,
+                    params,
+                    max_angle,
+                ) else {
                     continue;
                 };
                 let mid_a = 0.5 * (c.lo + c.hi);
@@ -154,11 +164,52 @@ pub fn footprint_search(
     search
 }
 
+/// Orders `v` by `key` (finite, metres) to within [`SORT_SORT_BIN_M`]: a counting sort into bins,
+/// in input order within a bin. The search orders every direction's footprint and every
+/// grasp line; a comparison sort was most of its time, and finishing the bins by insertion
+/// sort was quadratic where a wall seen edge-on puts hundreds of points in one bin. Nothing
+/// downstream needs finer order than a quarter millimetre.
+fn sort_by_key_binned<T: Copy + Default>(
+    v: &mut Vec<T>,
+    scratch: &mut Vec<T>,
+    key: impl Fn(&T) -> f32,
+) {
+    if v.len() < 32 {
+        v.sort_unstable_by(|a, b| key(a).total_cmp(&key(b)));
+        return;
+    }
+    let (lo, hi) = v
+        .iter()
+        .fold((f32::INFINITY, f32::NEG_INFINITY), |(l, h), p| {
+            (l.min(key(p)), h.max(key(p)))
+        });
+    let bins = (((hi - lo) / SORT_BIN_M) as usize + 1).min(1 << 20);
+    let bin = |p: &T| (((key(p) - lo) / SORT_BIN_M) as usize).min(bins - 1);
+    let mut starts = vec![0usize; bins + 1];
+    for p in v.iter() {
+        starts[bin(p) + 1] += 1;
+    }
+    for i in 0..bins {
+        starts[i + 1] += starts[i];
+    }
+    scratch.clear();
+    scratch.resize(v.len(), T::default());
+    for p in v.iter() {
+        let b = bin(p);
+        scratch[starts[b]] = *p;
+        starts[b] += 1;
+    }
+    std::mem::swap(v, scratch);
+}
+
+/// Bin of [`sort_by_key_binned`] (m).
+const SORT_BIN_M: f32 = 0.00025;
+
 /// Index ranges `[first, last]` (inclusive, into the a-sorted strip) of every run of the
 /// outline's clusters a grasp could close on: clusters are split where consecutive points
 /// are `gap_min` or more apart (room for a jaw), and every contiguous run of clusters is a
 /// candidate (one wall of a cup, or the whole cup).
-fn segments(strip: &[(f32, f32)], gap_min: f32) -> Vec<(usize, usize)> {
+fn segments(strip: &[(f32, f32, f32)], gap_min: f32) -> Vec<(usize, usize)> {
     let mut clusters = Vec::new();
     let mut begin = 0;
     for i in 1..strip.len() {
@@ -187,10 +238,10 @@ struct SegmentCandidate {
 /// The grasp on one segment of a strip, if the jaws fit around it with clearance, the
 /// neighbouring clusters leave room for them, and the contacts are within the angle limit.
 fn segment_candidate(
-    outline: &Outline,
-    strip: &[(f32, f32)],
+    outline: &mut Outline,
+    strip: &[(f32, f32, f32)],
     (first, last): (usize, usize),
-    frame: (Vector2<f32>, Vector2<f32>),
+    (u, w, jaw_mid_z): (Vector2<f32>, Vector2<f32>, f32),
     gripper: &GripperGeometry,
     params: &ImprovedParams,
     max_angle: f32,
@@ -216,11 +267,17 @@ fn segment_candidate(
     if last + 1 < strip.len() && strip[last + 1].0 - hi < room {
         return None;
     }
-    let (u, w) = frame;
-    let xy = |p: (f32, f32)| u * p.0 + w * p.1;
+    let xy = |p: (f32, f32, f32)| u * p.0 + w * p.1;
+    let seg = &strip[first..=last];
     let angles = [
-        outline.contact_angle(xy(lo_point), -u),
-        outline.contact_angle(xy(hi_point), u),
+        combine(
+            outline.contact_angle(xy(lo_point), -u),
+            wall_tilt(seg, lo, jaw_mid_z, false),
+        ),
+        combine(
+            outline.contact_angle(xy(hi_point), u),
+            wall_tilt(seg, hi, jaw_mid_z, true),
+        ),
     ];
     if angles.iter().any(|a| *a > max_angle) {
         return None;
@@ -233,11 +290,52 @@ fn segment_candidate(
     })
 }
 
+/// Points within this of a segment's end are the wall there (m), for [`wall_tilt`].
+const WALL_BAND_M: f32 = 0.005;
+
+/// How far the surface at one end of a segment leans out of the vertical (rad): the wall's
+/// points near that end are split at the jaw's mid-height and the extremes of the two halves
+/// compared. A cone (a bottle's shoulder, a cap) reaches further out low than high: its normal
+/// tilts up, and a jaw closing horizontally presses on it at that angle. 0 when either half
+/// has too few points to tell (the unseen back: the prism assumption of 2.2.3).
+fn wall_tilt(seg: &[(f32, f32, f32)], end_a: f32, mid_z: f32, hi: bool) -> f32 {
+    let out = |p: &(f32, f32, f32)| if hi { p.0 } else { -p.0 };
+    let end = if hi { end_a } else { -end_a };
+    let mut low = (f32::NEG_INFINITY, 0.0f32, 0usize);
+    let mut high = (f32::NEG_INFINITY, 0.0f32, 0usize);
+    for p in seg.iter().filter(|p| out(p) >= end - WALL_BAND_M) {
+        let band = if p.2 < mid_z { &mut low } else { &mut high };
+        band.0 = band.0.max(out(p));
+        band.1 += p.2;
+        band.2 += 1;
+    }
+    if low.2 < 3 || high.2 < 3 {
+        return 0.0;
+    }
+    let dz = high.1 / high.2 as f32 - low.1 / low.2 as f32;
+    if dz < 0.003 {
+        return 0.0;
+    }
+    ((low.0 - high.0).abs() / dz).atan()
+}
+
+/// The angle between the closing axis and a normal that is `in_plane` off it seen from above
+/// and tilted `tilt` out of the horizontal.
+fn combine(in_plane: f32, tilt: f32) -> f32 {
+    (in_plane.cos() * tilt.cos()).clamp(-1.0, 1.0).acos()
+}
+
 /// The footprint hashed into cells of [`NORMAL_RADIUS_M`], for the outline normal at a
 /// contact.
 struct Outline {
     cells: HashMap<(i32, i32), Vec<Vector2<f32>>>,
+    /// Normals already computed, per [`NORMAL_MEMO_M`] cell of the contact: lines of many
+    /// directions end on the same stretch of outline.
+    memo: HashMap<(i32, i32), Option<Vector2<f32>>>,
 }
+
+/// Cell of the normal memo (m).
+const NORMAL_MEMO_M: f32 = 0.0015;
 
 /// Neighbourhood radius of the outline normal (m): wide enough that the Kinect's lateral noise
 /// (≈ 1.2 mm at 0.9 m) moves the normal by a few degrees only.
@@ -252,7 +350,10 @@ impl Outline {
         for p in points {
             cells.entry(Self::cell(p)).or_default().push(*p);
         }
-        Self { cells }
+        Self {
+            cells,
+            memo: HashMap::new(),
+        }
     }
 
     fn cell(p: &Vector2<f32>) -> (i32, i32) {
@@ -271,7 +372,28 @@ impl Outline {
     /// it is a quarter disc, nearly isotropic: no face to press on, reported as 90° (a plain
     /// centroid direction would point along the corner's bisector and let a jaw press on a
     /// box's corner diagonally).
-    fn contact_angle(&self, contact: Vector2<f32>, outward: Vector2<f32>) -> f32 {
+    fn contact_angle(&mut self, contact: Vector2<f32>, outward: Vector2<f32>) -> f32 {
+        let key = (
+            (contact.x / NORMAL_MEMO_M).floor() as i32,
+            (contact.y / NORMAL_MEMO_M).floor() as i32,
+        );
+        let normal = match self.memo.get(&key) {
+            Some(n) => *n,
+            None => {
+                let n = self.normal_at(contact);
+                self.memo.insert(key, n);
+                n
+            }
+        };
+        match normal {
+            Some(n) => outward.dot(&n).clamp(-1.0, 1.0).acos(),
+            None => PI / 2.0,
+        }
+    }
+
+    /// The unit outward normal at `contact`, `None` where there is no face (see
+    /// [`contact_angle`](Self::contact_angle)).
+    fn normal_at(&self, contact: Vector2<f32>) -> Option<Vector2<f32>> {
         let (cx, cy) = Self::cell(&contact);
         let mut near: Vec<Vector2<f32>> = Vec::new();
         for dx in -1..=1 {
@@ -288,7 +410,7 @@ impl Outline {
             }
         }
         if near.len() < 3 {
-            return PI / 2.0;
+            return None;
         }
         let n = near.len() as f32;
         let mean = near.iter().sum::<Vector2<f32>>() / n;
@@ -307,15 +429,13 @@ impl Outline {
             (1, 0)
         };
         if eig.eigenvalues[major] < MIN_ELONGATION * eig.eigenvalues[minor].max(1e-12) {
-            return PI / 2.0;
+            return None;
         }
         let mut normal: Vector2<f32> = eig.eigenvectors.column(minor).into_owned();
         if normal.dot(&(contact - mean)) < 0.0 {
             normal = -normal;
         }
-        (outward.dot(&normal) / normal.norm())
-            .clamp(-1.0, 1.0)
-            .acos()
+        Some(normal / normal.norm())
     }
 }
 
@@ -361,6 +481,17 @@ mod tests {
             }
         }
         pts
+    }
+
+    #[test]
+    fn binned_sort_sorts() {
+        let mut v: Vec<(f32, f32)> = (0..1000)
+            .map(|i| (((i * 7919) % 1000) as f32 * 0.0001, i as f32))
+            .collect();
+        let mut scratch = Vec::new();
+        sort_by_key_binned(&mut v, &mut scratch, |q| q.0);
+        assert!(v.windows(2).all(|w| w[0].0 <= w[1].0 + SORT_BIN_M));
+        assert_eq!(v.len(), 1000);
     }
 
     #[test]

@@ -56,6 +56,35 @@ pub struct GraspOutcome {
     /// Point counts of the surface path's steps (tip 1, tip 2), when it ran.
     pub surface_steps: Option<(StepCounts, StepCounts)>,
     pub compute_ns: u64,
+    /// Where the time went.
+    pub stages: StageTimes,
+}
+
+/// Time per stage of one solve (ns); a stage not reached is 0.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, serde::Serialize)]
+pub struct StageTimes {
+    /// Input check, finite points, z range.
+    pub prepare_ns: u64,
+    /// 2.2.1: depth cut, corners, first estimate, too-wide check.
+    pub first_estimate_ns: u64,
+    /// 2.2.2 and 2.2.3 / 2.2.4, or the footprint search.
+    pub candidates_ns: u64,
+    /// 2.2.5: algorithm 4 and the gripper cuboids, until the first valid candidate.
+    pub evaluation_ns: u64,
+}
+
+/// Marks stage boundaries.
+struct Clock {
+    last: Instant,
+}
+
+impl Clock {
+    fn lap(&mut self) -> u64 {
+        let now = Instant::now();
+        let ns = (now - self.last).as_nanos() as u64;
+        self.last = now;
+        ns
+    }
 }
 
 impl GraspOutcome {
@@ -69,6 +98,7 @@ impl GraspOutcome {
             first_estimate: None,
             surface_steps: None,
             compute_ns: 0,
+            stages: StageTimes::default(),
         }
     }
 
@@ -125,12 +155,20 @@ impl GraspSolver {
     /// Detects a grasp; every refusal is a verdict with its reason, never a panic.
     pub fn solve(&self, request: &GraspRequest<'_>) -> GraspOutcome {
         let start = Instant::now();
-        let mut outcome = self.solve_inner(request);
+        let mut clock = Clock { last: start };
+        let mut stages = StageTimes::default();
+        let mut outcome = self.solve_inner(request, &mut clock, &mut stages);
+        outcome.stages = stages;
         outcome.compute_ns = start.elapsed().as_nanos() as u64;
         outcome
     }
 
-    fn solve_inner(&self, request: &GraspRequest<'_>) -> GraspOutcome {
+    fn solve_inner(
+        &self,
+        request: &GraspRequest<'_>,
+        clock: &mut Clock,
+        stages: &mut StageTimes,
+    ) -> GraspOutcome {
         let c = &self.config;
         let t = &c.thesis;
         if request.points.len() > c.input.max_points {
@@ -177,6 +215,8 @@ impl GraspSolver {
             );
         }
 
+        stages.prepare_ns = clock.lap();
+
         // 2.2.1, eq. 2.4.
         let cut1 = cut_to_grasp_depth(&init, z_max, t.max_grasp_depth_m);
         let Some((first, axis)) = geometric_estimate(&cut1, z_max, t) else {
@@ -201,6 +241,8 @@ impl GraspSolver {
             o.first_estimate = Some(first);
             return o;
         }
+
+        stages.first_estimate_ns = clock.lap();
 
         // 2.2.2.
         let cut2 = cut_top_and_bottom(&cut1, z_min, z_max, t.delta_cut_m);
@@ -277,6 +319,8 @@ impl GraspSolver {
             }
         };
 
+        stages.candidates_ns = clock.lap();
+
         // 2.2.5: algorithm 4, then the gripper's cuboids.
         let mut evaluated = 0;
         let mut first_refusal: Option<String> = None;
@@ -311,6 +355,7 @@ impl GraspSolver {
                 first_refusal.get_or_insert_with(|| describe(&e));
                 continue;
             }
+            stages.evaluation_ns = clock.lap();
             return GraspOutcome {
                 verdict: GraspVerdict::Valid,
                 path,
@@ -326,8 +371,10 @@ impl GraspSolver {
                 first_estimate: Some(first),
                 surface_steps,
                 compute_ns: 0,
+                stages: StageTimes::default(),
             };
         }
+        stages.evaluation_ns = clock.lap();
         let (verdict, reason) = if candidates.is_empty()
             && least_width > c.gripper.max_opening_m - 2.0 * c.improved.min_clearance_m
         {
@@ -367,6 +414,7 @@ impl GraspSolver {
             first_estimate: Some(first),
             surface_steps,
             compute_ns: 0,
+            stages: StageTimes::default(),
         }
     }
 }
