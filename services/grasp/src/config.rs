@@ -218,6 +218,10 @@ pub struct ImprovedParams {
     /// Depth of the finger tips below the object's top as a fraction of the jaw length,
     /// bounded by the table clearance. Default 0.75.
     pub depth_fraction: f32,
+    /// Largest distance of the grasp line from the footprint's centroid (m). Default 0.04:
+    /// 40 N jaws with μ = 0.5 hold about 0.3 N·m against turning, a 0.8 kg object's weight at
+    /// 4 cm.
+    pub max_lever_arm_m: f32,
     /// Weight of the contact angles against the distance from the centre (m per rad) in the
     /// ranking. Default 0.02.
     pub angle_weight_m_per_rad: f32,
@@ -233,6 +237,7 @@ impl Default for ImprovedParams {
             min_clearance_m: 0.003,
             max_contact_angle_deg: 15.0,
             depth_fraction: 0.75,
+            max_lever_arm_m: 0.04,
             angle_weight_m_per_rad: 0.02,
         }
     }
@@ -307,6 +312,7 @@ impl Validate for GraspConfig {
             }
             v.in_range("max_contact_angle_deg", i.max_contact_angle_deg, 0.0, 89.0);
             v.in_range("depth_fraction", i.depth_fraction, 0.0, 1.0);
+            v.in_range("max_lever_arm_m", i.max_lever_arm_m, 0.0, 1.0);
             v.in_range(
                 "angle_weight_m_per_rad",
                 i.angle_weight_m_per_rad,

@@ -20,7 +20,10 @@
 //! 4. Along each line the outline splits where a gap could hold a jaw: a grasp may close on
 //!    any run of its parts, e.g. on one wall of a cup with a jaw inside it (a rim grasp) as
 //!    well as on the whole cup. Edge noise is trimmed from each end before measuring.
-//! 5. Candidates are ranked by the lever arm of the footprint's centroid about the closing
+//! 5. A grasp line farther than `max_lever_arm_m` from the footprint's centroid is dropped:
+//!    the weight would turn the object out of the jaws (fig. 2.8), and far from the centre
+//!    an outline is often an occlusion boundary, not the object's side.
+//! 6. Candidates are ranked by the lever arm of the footprint's centroid about the closing
 //!    line (the thesis' lever argument, fig. 2.8), a quarter of the offset along it, and the
 //!    contact angles.
 
@@ -78,6 +81,13 @@ pub fn footprint_search(
     let depth = params.depth_fraction * gripper.finger_length_m;
     let tip_z = (z_max - depth).max(table_z_m + table_clearance_m + 0.001);
     let above: Vec<&Point3<f32>> = points.iter().filter(|p| p.z >= tip_z).collect();
+    // Points well below the jaw tips: seen down inside a cup, they show a gap of the outline is
+    // open space rather than missing data.
+    let deep: Vec<Vector2<f32>> = points
+        .iter()
+        .filter(|p| p.z < tip_z - DEEP_BELOW_TIPS_M)
+        .map(|p| Vector2::new(p.x, p.y))
+        .collect();
     let footprint: Vec<Vector2<f32>> = above.iter().map(|p| Vector2::new(p.x, p.y)).collect();
     let mut search = FootprintSearch {
         candidates: Vec::new(),
@@ -95,6 +105,9 @@ pub fn footprint_search(
     let mut proj: Vec<(f32, f32, f32)> = Vec::with_capacity(footprint.len());
     let mut strip: Vec<(f32, f32, f32)> = Vec::new();
     let mut scratch: Vec<(f32, f32, f32)> = Vec::new();
+    let mut deep_proj: Vec<(f32, f32)> = Vec::with_capacity(deep.len());
+    let mut deep_scratch: Vec<(f32, f32)> = Vec::new();
+    let mut floor: Vec<(f32, f32)> = Vec::new();
     let jaw_mid_z = tip_z + 0.5 * gripper.finger_length_m;
     for d in 0..params.directions {
         let theta = PI * d as f32 / params.directions as f32;
@@ -110,6 +123,9 @@ pub fn footprint_search(
                 .map(|(p, f)| (f.dot(&w), f.dot(&u), p.z)),
         );
         sort_by_key_binned(&mut proj, &mut scratch, |q| q.0);
+        deep_proj.clear();
+        deep_proj.extend(deep.iter().map(|p| (p.dot(&w), p.dot(&u))));
+        sort_by_key_binned(&mut deep_proj, &mut deep_scratch, |q| q.0);
         let (b_lo, b_hi) = (proj[0].0, proj[proj.len() - 1].0);
         let lines = ((b_hi - b_lo) / params.line_step_m).floor() as i32;
         let first = b_lo + 0.5 * ((b_hi - b_lo) - lines as f32 * params.line_step_m);
@@ -124,7 +140,14 @@ pub fn footprint_search(
             strip.clear();
             strip.extend(proj[start..end].iter().map(|&(b, a, z)| (a, b, z)));
             sort_by_key_binned(&mut strip, &mut scratch, |q| q.0);
-            for seg in segments(&strip, gap_min) {
+            let (ds, de) = (
+                deep_proj.partition_point(|q| q.0 < b0 - half_jaw),
+                deep_proj.partition_point(|q| q.0 <= b0 + half_jaw),
+            );
+            floor.clear();
+            floor.extend(deep_proj[ds..de].iter().map(|&(b, a)| (a, b)));
+            sort_by_key_binned(&mut floor, &mut deep_scratch, |q| q.0);
+            for seg in segments(&strip, gap_min, &floor) {
                 let Some(c) = segment_candidate(
                     &mut outline,
                     &strip,
@@ -142,6 +165,9 @@ pub fn footprint_search(
                 let tip1 = centre + u * half_open;
                 let tip2 = centre - u * half_open;
                 let lever = (b0 - c_b).abs();
+                if lever > params.max_lever_arm_m {
+                    continue;
+                }
                 let along = (mid_a - c_a).abs();
                 search.candidates.push(FootprintGrasp {
                     grasp: GraspPoints {
@@ -202,18 +228,32 @@ fn sort_by_key_binned<T: Copy + Default>(
     std::mem::swap(v, scratch);
 }
 
+/// How far below the jaw tips a point must be to show the space above it is open (m).
+const DEEP_BELOW_TIPS_M: f32 = 0.01;
+/// A deep point this close to a gap's edges still shows the gap is open (m).
+const GAP_EDGE_M: f32 = 0.003;
+
 /// Bin of [`sort_by_key_binned`] (m).
 const SORT_BIN_M: f32 = 0.00025;
 
 /// Index ranges `[first, last]` (inclusive, into the a-sorted strip) of every run of the
 /// outline's clusters a grasp could close on: clusters are split where consecutive points
-/// are `gap_min` or more apart (room for a jaw), and every contiguous run of clusters is a
-/// candidate (one wall of a cup, or the whole cup).
-fn segments(strip: &[(f32, f32, f32)], gap_min: f32) -> Vec<(usize, usize)> {
+/// are `gap_min` or more apart (room for a jaw) and the gap is seen to be open, and every
+/// contiguous run of clusters is a candidate (one wall of a cup, or the whole cup).
+///
+/// A gap is open when some point deep below the jaw tips (`floor`, a-sorted, of the same
+/// grasp line) lies in it or at its edges: the camera looked down into it (a cup's far inner
+/// wall). A gap with nothing below is missing data (a dark patch, an occlusion): the jaw
+/// would land on unseen surface.
+fn segments(strip: &[(f32, f32, f32)], gap_min: f32, floor: &[(f32, f32)]) -> Vec<(usize, usize)> {
+    let open = |lo: f32, hi: f32| {
+        let i = floor.partition_point(|q| q.0 < lo - GAP_EDGE_M);
+        i < floor.len() && floor[i].0 <= hi + GAP_EDGE_M
+    };
     let mut clusters = Vec::new();
     let mut begin = 0;
     for i in 1..strip.len() {
-        if strip[i].0 - strip[i - 1].0 >= gap_min {
+        if strip[i].0 - strip[i - 1].0 >= gap_min && open(strip[i - 1].0, strip[i].0) {
             clusters.push((begin, i - 1));
             begin = i;
         }
