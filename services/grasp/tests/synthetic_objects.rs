@@ -270,6 +270,23 @@ fn empty_tiny_nan_and_flat_clouds_get_clear_verdicts() {
 }
 
 #[test]
+fn an_object_shallower_than_the_grasp_depth_is_cut_at_the_bottom_and_still_answered() {
+    // 2.5 cm tall: all of it lies within the jaws' 3 cm reach (eq. 2.4), and eq. 2.15's
+    // bottom and top cuts leave no band, so there are no support points: 2.2.3.
+    let pts = box_view(0.7, 0.0, 0.04, 0.1, 0.025);
+    let thesis = solve(&pts, Method::Thesis);
+    assert_eq!(thesis.path, GraspPath::SpecialViewpoint, "{}", thesis.reason);
+    assert!(thesis.is_graspable(), "{}", thesis.reason);
+    let improved = solve(&pts, Method::Improved);
+    assert!(improved.is_graspable(), "{}", improved.reason);
+    for o in [thesis, improved] {
+        let g = o.grasp.unwrap();
+        // The jaw tips stay clear of the table.
+        assert!(g.points.tcp.z >= TABLE_Z + 0.005, "{}", g.points.tcp);
+    }
+}
+
+#[test]
 fn an_oversize_cloud_is_refused_not_truncated() {
     let config = GraspConfig {
         input: grasp::config::InputConfig {
