@@ -1,0 +1,12 @@
+//! The Schunk modules of the Care-O-bot 3.9 arm (LWA 4D joints, PG70 gripper) over CAN.
+//!
+//! | module | job |
+//! |---|---|
+//! | [`frame`] | a classic CAN data frame with an 11-bit identifier, validated |
+//! | [`bus`] | the bus a driver or emulator talks on: in-process, shared memory, SocketCAN |
+//!
+//! Everything above the bus (codecs, master, emulator) is written against [`bus::CanBus`], so
+//! the same code runs on a real bus, on vcan and on machines without CAN support.
+
+pub mod bus;
+pub mod frame;
