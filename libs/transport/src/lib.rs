@@ -31,6 +31,7 @@
 //! # Ok::<(), Box<dyn std::error::Error>>(())
 //! ```
 
+pub mod broadcast;
 pub mod cloud;
 pub mod error;
 pub mod labels;
@@ -41,6 +42,7 @@ mod service;
 pub mod service_main;
 pub mod wakeup;
 
+pub use broadcast::BroadcastPort;
 pub use cloud::{
     CloudLoan, CloudPublisher, CloudPublisherOptions, CloudReady, CloudSample, CloudSubscriber,
     CloudUserHeader, Delivery, SendReport,

@@ -10,6 +10,8 @@
 //! Like a real CAN bus, every endpoint receives every frame sent by the others, never its own.
 
 pub mod memory;
+pub mod shm;
+pub mod socketcan;
 
 use std::time::Duration;
 
@@ -73,11 +75,25 @@ pub enum BusError {
 }
 
 /// One endpoint on a CAN bus.
-pub trait CanBus: Send {
+///
+/// Not `Send`: the shared-memory endpoint is bound to the thread that opened it (iceoryx2
+/// ports). Drivers and the emulator run one loop per bus endpoint that both sends and
+/// receives, timed by receive timeouts, which also keeps their behaviour deterministic.
+pub trait CanBus {
     /// The bus's name (`vcan0`, `shm:arm`, `mem`), for messages.
     fn name(&self) -> &str;
     /// Queues a frame for sending; returns when the bus accepted it.
     fn send(&self, frame: &CanFrame) -> Result<(), BusError>;
     /// The next frame or controller error, waiting at most `timeout`.
     fn recv(&self, timeout: Duration) -> Result<Received, BusError>;
+}
+
+/// Opens the bus a command line or config names: `shm:NAME` (the shared-memory bus NAME on
+/// `transport`'s prefix) or a SocketCAN interface (`can0`, `vcan0`).
+pub fn open_bus(spec: &str, transport: &transport::Transport) -> Result<Box<dyn CanBus>, BusError> {
+    match spec.strip_prefix("shm:") {
+        Some("") => Err(BusError::NoSuchInterface { bus: spec.into() }),
+        Some(name) => Ok(Box::new(shm::ShmBus::open(transport, name)?)),
+        None => Ok(Box::new(socketcan::SocketCanBus::open(spec)?)),
+    }
 }
