@@ -4,9 +4,11 @@
 //! |---|---|
 //! | [`frame`] | a classic CAN data frame with an 11-bit identifier, validated |
 //! | [`bus`] | the bus a driver or emulator talks on: in-process, shared memory, SocketCAN |
+//! | [`emulator`] | the modules as `autodidact-schunk-sim` emulates them: axis motion, faults |
 //!
 //! Everything above the bus (codecs, master, emulator) is written against [`bus::CanBus`], so
 //! the same code runs on a real bus, on vcan and on machines without CAN support.
 
 pub mod bus;
+pub mod emulator;
 pub mod frame;

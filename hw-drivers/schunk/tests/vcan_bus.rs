@@ -39,7 +39,10 @@ fn frames_cross_a_vcan_bus_between_two_sockets() {
         }
     }
     // A socket does not hear its own frames (no loopback to the sender).
-    assert_eq!(a.recv(Duration::from_millis(50)).unwrap(), Received::Timeout);
+    assert_eq!(
+        a.recv(Duration::from_millis(50)).unwrap(),
+        Received::Timeout
+    );
     assert!(matches!(
         SocketCanBus::open("vcan77"),
         Err(schunk::bus::BusError::NoSuchInterface { .. })
