@@ -4,6 +4,7 @@
 //! |---|---|
 //! | [`frame`] | a classic CAN data frame with an 11-bit identifier, validated |
 //! | [`bus`] | the bus a driver or emulator talks on: in-process, shared memory, SocketCAN |
+//! | [`smp`] | the Schunk Motion Protocol codec: ids, fragmentation, typed requests and replies |
 //! | [`emulator`] | the modules as `autodidact-schunk-sim` emulates them: axis motion, faults |
 //!
 //! Everything above the bus (codecs, master, emulator) is written against [`bus::CanBus`], so
@@ -12,3 +13,4 @@
 pub mod bus;
 pub mod emulator;
 pub mod frame;
+pub mod smp;
