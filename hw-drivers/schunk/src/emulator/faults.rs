@@ -36,7 +36,8 @@ pub struct FaultPlan {
     pub device_faults: Vec<DeviceFault>,
     /// Seed of the drop decisions.
     pub seed: u64,
-    fired: Vec<bool>,
+    /// Which of `device_faults` have fired (kept in step by `due_device_faults`).
+    pub fired: Vec<bool>,
 }
 
 impl FaultPlan {

@@ -8,6 +8,7 @@
 //! [`faults`] that drop, delay or silence frames and put the bus off.
 
 pub mod axis;
+pub mod config;
 pub mod faults;
 
 use std::time::{Duration, Instant};
