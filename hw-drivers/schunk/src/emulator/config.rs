@@ -229,7 +229,7 @@ impl Validate for SimConfig {
             v.in_range("drop_probability", f.drop_probability, 0.0, 1.0);
             v.in_range("delay_ms", f.delay_ms, 0.0, 10_000.0);
             for (i, s) in f.silences.iter().enumerate() {
-                if !(s.from_s < s.until_s) {
+                if s.from_s.partial_cmp(&s.until_s) != Some(std::cmp::Ordering::Less) {
                     v.problem(
                         &format!("silences[{i}].until_s"),
                         s.until_s,
