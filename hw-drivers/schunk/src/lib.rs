@@ -4,6 +4,7 @@
 //! |---|---|
 //! | [`frame`] | a classic CAN data frame with an 11-bit identifier, validated |
 //! | [`bus`] | the bus a driver or emulator talks on: in-process, shared memory, SocketCAN |
+//! | [`canopen`] | the CANopen codec (CiA 301 / 402): COB-IDs, NMT, SDO client and server, PDOs, EMCY, drive states |
 //! | [`smp`] | the Schunk Motion Protocol codec: ids, fragmentation, typed requests and replies |
 //! | [`emulator`] | the modules as `autodidact-schunk-sim` emulates them: axis motion, faults |
 //!
@@ -11,6 +12,7 @@
 //! the same code runs on a real bus, on vcan and on machines without CAN support.
 
 pub mod bus;
+pub mod canopen;
 pub mod emulator;
 pub mod frame;
 pub mod smp;
