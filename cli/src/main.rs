@@ -2,6 +2,7 @@
 
 mod bench_ipc;
 mod bench_perception;
+mod can_cmd;
 mod grasp_cmd;
 mod grasp_eval;
 mod inspect;
@@ -165,6 +166,29 @@ enum Cmd {
     Bench {
         #[command(subcommand)]
         bench: BenchCmd,
+    },
+    /// CAN buses of the Schunk modules.
+    Can {
+        #[command(subcommand)]
+        can: CanCmd,
+    },
+}
+
+#[derive(Debug, Subcommand)]
+enum CanCmd {
+    /// List every module that answers (node, protocol, state, position); `--json`: an array
+    /// of objects with `node`, `protocol`, `state`, `position`.
+    Probe {
+        /// A SocketCAN interface (`can0`, `vcan0`) or `shm:NAME` for the shared-memory bus.
+        #[arg(long)]
+        bus: String,
+        #[command(flatten)]
+        target: Target,
+        /// How long to wait for answers, per round (ms).
+        #[arg(long, default_value_t = 300)]
+        window_ms: u64,
+        #[arg(long)]
+        json: bool,
     },
 }
 
@@ -394,6 +418,22 @@ fn run(cli: Cli) -> Result<(), String> {
             if !json {
                 bench_ipc::print_table(&reports);
             }
+            Ok(())
+        }
+        Cmd::Can {
+            can:
+                CanCmd::Probe {
+                    bus,
+                    target,
+                    window_ms,
+                    json,
+                },
+        } => {
+            let t = target.transport("can_probe")?;
+            println!(
+                "{}",
+                can_cmd::probe(&bus, &t, Duration::from_millis(window_ms), json)?
+            );
             Ok(())
         }
         Cmd::Grasp {

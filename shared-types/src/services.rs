@@ -15,6 +15,10 @@ pub const ARM_STATE: &str = "arm/state";
 pub const SUPERVISOR_STATE: &str = "supervisor/state";
 /// Simulation only: true labels per pixel and true object poses beside each frame.
 pub const SIM_TRUTH: &str = "sim/truth";
+/// The emulated Schunk modules' positions (`ModuleStates`), from `autodidact-schunk-sim`.
+pub const SIM_ARM_MODULES: &str = "sim/arm_modules";
+/// Fault injection into `autodidact-schunk-sim` (`FaultCommand`).
+pub const SIM_SCHUNK_FAULTS: &str = "sim/schunk_faults";
 
 /// How a service's payload is shaped.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -99,6 +103,22 @@ pub const ALL: &[ServiceInfo] = &[
         },
         producer: StageId::Capture,
         description: "simulation ground truth: label per pixel and true object poses",
+    },
+    ServiceInfo {
+        name: SIM_ARM_MODULES,
+        payload: PayloadKind::Message {
+            payload: "ModuleStates",
+        },
+        producer: StageId::Arm,
+        description: "emulated Schunk modules: positions, velocities, faults (autodidact-schunk-sim)",
+    },
+    ServiceInfo {
+        name: SIM_SCHUNK_FAULTS,
+        payload: PayloadKind::Message {
+            payload: "FaultCommand",
+        },
+        producer: StageId::Tool,
+        description: "faults to inject into autodidact-schunk-sim",
     },
 ];
 

@@ -2,6 +2,7 @@
 //!
 //! | module | job |
 //! |---|---|
+//! | [`probe`] | which modules answer on a bus: protocol, state, position (`autodidact can probe`) |
 //! | [`frame`] | a classic CAN data frame with an 11-bit identifier, validated |
 //! | [`bus`] | the bus a driver or emulator talks on: in-process, shared memory, SocketCAN |
 //! | [`canopen`] | the CANopen codec (CiA 301 / 402): COB-IDs, NMT, SDO client and server, PDOs, EMCY, drive states |
@@ -15,4 +16,5 @@ pub mod bus;
 pub mod canopen;
 pub mod emulator;
 pub mod frame;
+pub mod probe;
 pub mod smp;

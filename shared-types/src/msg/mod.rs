@@ -11,6 +11,7 @@ use crate::header::{CloudHeader, StageStamps};
 
 pub mod arm;
 pub mod grasp;
+pub mod modules;
 pub mod supervisor;
 pub mod tracked;
 pub mod truth;
