@@ -86,6 +86,11 @@ pub trait CanBus {
     fn send(&self, frame: &CanFrame) -> Result<(), BusError>;
     /// The next frame or controller error, waiting at most `timeout`.
     fn recv(&self, timeout: Duration) -> Result<Received, BusError>;
+    /// The shared-memory endpoint behind this bus, where faults such as bus-off can be
+    /// announced; `None` for other buses.
+    fn as_shm(&self) -> Option<&shm::ShmBus> {
+        None
+    }
 }
 
 /// Opens the bus a command line or config names: `shm:NAME` (the shared-memory bus NAME on

@@ -137,6 +137,10 @@ impl CanBus for ShmBus {
         &self.name
     }
 
+    fn as_shm(&self) -> Option<&ShmBus> {
+        Some(self)
+    }
+
     fn send(&self, frame: &CanFrame) -> Result<(), BusError> {
         if self.bus_off.load(Ordering::Relaxed) {
             return Err(BusError::BusOff {
