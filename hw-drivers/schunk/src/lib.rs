@@ -8,12 +8,14 @@
 //! | [`canopen`] | the CANopen codec (CiA 301 / 402): COB-IDs, NMT, SDO client and server, PDOs, EMCY, drive states |
 //! | [`smp`] | the Schunk Motion Protocol codec: ids, fragmentation, typed requests and replies |
 //! | [`emulator`] | the modules as `autodidact-schunk-sim` emulates them: axis motion, faults |
+//! | [`driver`] | master-side drivers of single modules: SMP requests with timeout, retries and events |
 //!
 //! Everything above the bus (codecs, master, emulator) is written against [`bus::CanBus`], so
 //! the same code runs on a real bus, on vcan and on machines without CAN support.
 
 pub mod bus;
 pub mod canopen;
+pub mod driver;
 pub mod emulator;
 pub mod frame;
 pub mod probe;

@@ -10,6 +10,7 @@
 pub mod axis;
 pub mod config;
 pub mod faults;
+pub mod smp_node;
 
 use std::time::{Duration, Instant};
 
