@@ -47,4 +47,7 @@ fn shipped_configs_load_and_validate() {
     let grasp: grasp::config::GraspConfig =
         shared_types::config::load(&dir.join("grasp.toml")).unwrap();
     assert_eq!(grasp, grasp::config::GraspConfig::default());
+    let sim: schunk::emulator::config::SimConfig =
+        shared_types::config::load(&dir.join("schunk-sim.toml")).unwrap();
+    assert_eq!(sim, schunk::emulator::config::SimConfig::default());
 }
