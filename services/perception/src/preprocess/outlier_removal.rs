@@ -35,6 +35,27 @@
 //! It catches the "flying pixels" a depth camera leaves between a foreground edge and the
 //! background: close in the image, far in depth.
 //!
+//! **Borders.** A pixel on an object's silhouette has only part of the window on its own surface
+//! (about half on an edge, less on a corner or a thin rim; the rest is background outside the
+//! crop), and with the Kinect's axial noise (2–3 mm σ along the ray on a box top at 0.75 m seen 60°
+//! from its normal, more towards grazing) fewer than `min_neighbors` of those are often within the
+//! radius. The plain count then removes silhouette pixels with ordinary noise, and the object comes
+//! out narrower than the surface its pixels sample (a simulated YCB cracker box by 2.0–2.5 mm in 4
+//! of 166 poses, `tests/full_resolution_extent.rs`). So, as DBSCAN does, a pixel that fails the
+//! count is kept when a crop pixel within the radius (and the window) passes it
+//! ([`OrganizedRadiusOutlierParams::keep_borders`]): a border pixel of a surface. It is one step
+//! only, a border pixel keeps no other, so no chain of noise grows out of a surface and a lone
+//! pixel, pair or small blob still goes.
+//!
+//! What the filter still drops on a silhouette are pixels with no passing pixel within the radius:
+//! mostly the noise's tail, a centimetre or more off the surface the pixel samples (the Kinect's
+//! axial noise grows towards grazing incidence). That makes the crop up to ~12 mm narrower than the
+//! *measured* pixels' extent (on a box top's far side, where the rays' noise points into free
+//! space) but not narrower than the object; keeping them would make it as much wider. Where one
+//! such pixel is the object's only sample of a corner, or a sliver of a face seen edge-on has fewer
+//! pixels than `min_neighbors`, the crop is a few millimetres short (2.7–4.0 mm in 3 of the 166
+//! poses).
+//!
 //! Both grid filters search a [`NeighborIndex`](super::neighbor_index) of the alive points.
 //! The thesis gives no parameter values (it refers to its ref. \[1\]); `mean_k` and `std_mul`
 //! follow PCL's tutorial in spirit (it uses 50 neighbours on raw clouds; 8 is the ring of a
@@ -142,6 +163,9 @@ pub struct OrganizedRadiusOutlierParams {
     /// Side of the square of candidate pixels (px), centred on the pixel; an even value acts
     /// as the next odd one. Default 5 (±2 px, ±3.5 mm at 1 m from a Kinect v1).
     pub window_px: usize,
+    /// Also keep a pixel with fewer than `min_neighbors` when a crop pixel within `radius_m`
+    /// (and the window) has them: the border of a surface (see the module doc). Default true.
+    pub keep_borders: bool,
 }
 
 impl Default for OrganizedRadiusOutlierParams {
@@ -150,6 +174,7 @@ impl Default for OrganizedRadiusOutlierParams {
             radius_m: 0.01,
             min_neighbors: 4,
             window_px: 5,
+            keep_borders: true,
         }
     }
 }
@@ -161,6 +186,8 @@ pub struct OutlierScratch {
     index: NeighborIndex,
     /// Points to remove, gathered before any is removed.
     removed: Vec<u32>,
+    /// Border pixels the organized filter keeps.
+    kept: Vec<u32>,
     /// `dᵢ` per point (statistical filter).
     mean_distance: Vec<f32>,
     /// One point's neighbours, and their squared distances.
@@ -183,6 +210,7 @@ pub fn statistical_outlier_removal(
         mean_distance,
         near,
         distances,
+        ..
     } = scratch;
     // Most points have their k nearest much closer than the search radius: on a surface of
     // voxels, k = 8 are within 1.42 voxels. Look there first; if at least k points are
@@ -340,8 +368,36 @@ pub fn organized_radius_outlier_removal(
             }
         }
     }
+    // Now the mask marks only the pixels that passed the count.
     for &i in removed.iter() {
         mask[i as usize] = false;
+    }
+    if params.keep_borders && min > 0 {
+        // A silhouette pixel has part of the window on its surface only (module doc), so a
+        // failed pixel within the radius of one that passed is a border pixel: kept. The mask
+        // is restored only after all are decided, so a border pixel keeps no other.
+        let kept = &mut scratch.kept;
+        kept.clear();
+        removed.retain(|&i| {
+            let i = i as usize;
+            let p = &points[i];
+            if !p.is_finite() {
+                return true;
+            }
+            let (u, v) = (i % w, i / w);
+            let cols = u.saturating_sub(half)..=(u + half).min(w - 1);
+            let border = (v.saturating_sub(half)..=(v + half).min(h - 1)).any(|y| {
+                cols.clone()
+                    .any(|x| mask[y * w + x] && dist_sq(p, &points[y * w + x]) <= r2)
+            });
+            if border {
+                kept.push(i as u32);
+            }
+            !border
+        });
+        for &i in kept.iter() {
+            mask[i as usize] = true;
+        }
     }
     removed.len()
 }
@@ -595,14 +651,19 @@ mod tests {
         let (pts, w, h) = organized_scene();
         // A 1-pixel-wide column of the valid plane is the crop: the other pixels are near in
         // 3-D but not in the mask. In the 5×5 window a column pixel has at most the 4 pixels
-        // ±2 rows away; the two at each end have 2 or 3 and go.
+        // ±2 rows away; the two at each end have 2 or 3 and go (without the border rule,
+        // which would keep them beside the third).
         let mut mask: Vec<bool> = (0..pts.len()).map(|i| i % w as usize == 0).collect();
+        let params = OrganizedRadiusOutlierParams {
+            keep_borders: false,
+            ..Default::default()
+        };
         let removed = organized_radius_outlier_removal(
             &pts,
             w,
             h,
             &mut mask,
-            &OrganizedRadiusOutlierParams::default(),
+            &params,
             &mut OutlierScratch::default(),
         );
         let kept: Vec<bool> = (0..h as usize).map(|v| mask[v * w as usize]).collect();
@@ -613,5 +674,57 @@ mod tests {
         assert_eq!(kept, expected);
         assert_eq!(removed, 4);
         assert_eq!(mask.iter().filter(|m| **m).count(), 16);
+    }
+
+    #[test]
+    fn organized_radius_keeps_border_pixels_but_no_chain_from_them() {
+        // A plane seen at 2 mm per pixel, every window pixel within the radius. The crop: a 10 × 10
+        // square, a 6-pixel line out of its right edge (row 10, columns 15–20) and a lone
+        // pixel. With min_neighbors 10 the square's corners (8 candidates) fail, its edges
+        // (11–14) pass; on the line only column 15 passes (12: the square's two columns and
+        // two line pixels).
+        let (w, h) = (30u32, 20u32);
+        let w_ = w as usize;
+        let pts: Vec<PointXYZRGB> = (0..w_ * h as usize)
+            .map(|i| PointXYZRGB::new((i % w_) as f32 * 0.002, (i / w_) as f32 * 0.002, 1.0, 0))
+            .collect();
+        let crop = |u: usize, v: usize| {
+            ((5..15).contains(&u) && (5..15).contains(&v))
+                || (v == 10 && (15..21).contains(&u))
+                || (u, v) == (25, 3)
+        };
+        let run = |keep_borders: bool| {
+            let mut mask: Vec<bool> = (0..pts.len()).map(|i| crop(i % w_, i / w_)).collect();
+            let params = OrganizedRadiusOutlierParams {
+                min_neighbors: 10,
+                keep_borders,
+                ..Default::default()
+            };
+            let removed = organized_radius_outlier_removal(
+                &pts,
+                w,
+                h,
+                &mut mask,
+                &params,
+                &mut OutlierScratch::default(),
+            );
+            (removed, mask)
+        };
+        let (removed, mask) = run(false);
+        let at = |mask: &[bool], u: usize, v: usize| mask[v * w_ + u];
+        assert_eq!(
+            removed,
+            4 + 5 + 1,
+            "corners, line from column 16, lone pixel"
+        );
+        assert!(!at(&mask, 5, 5) && !at(&mask, 14, 14) && at(&mask, 6, 5));
+        // Borders: the corners and line columns 16 and 17 (within two pixels of column 15)
+        // stay; 18–20 have only border pixels near them and go, as does the lone pixel.
+        let (removed, mask) = run(true);
+        assert_eq!(removed, 3 + 1);
+        assert!((5..15).all(|u| (5..15).all(|v| at(&mask, u, v))));
+        let line: Vec<bool> = (15..21).map(|u| at(&mask, u, 10)).collect();
+        assert_eq!(line, [true, true, true, false, false, false]);
+        assert!(!at(&mask, 25, 3));
     }
 }
