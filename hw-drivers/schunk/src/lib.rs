@@ -8,6 +8,7 @@
 //! | [`canopen`] | the CANopen codec (CiA 301 / 402): COB-IDs, NMT, SDO client and server, PDOs, EMCY, drive states |
 //! | [`smp`] | the Schunk Motion Protocol codec: ids, fragmentation, typed requests and replies |
 //! | [`emulator`] | the modules as `autodidact-schunk-sim` emulates them: axis motion, faults |
+//! | [`master`] | bus masters: the CANopen master (NMT, SDO, SYNC cycle, heartbeat, EMCY, CiA 402 enable) |
 //! | [`driver`] | master-side drivers of single modules: SMP requests with timeout, retries and events |
 //!
 //! Everything above the bus (codecs, master, emulator) is written against [`bus::CanBus`], so
@@ -18,5 +19,6 @@ pub mod canopen;
 pub mod driver;
 pub mod emulator;
 pub mod frame;
+pub mod master;
 pub mod probe;
 pub mod smp;
