@@ -12,8 +12,8 @@ use std::thread;
 use std::time::{Duration, Instant};
 
 use proptest::prelude::*;
-use schunk::bus::CanBus;
-use schunk::bus::memory::{MemoryBus, MemoryEndpoint};
+mod common;
+use common::TestBus;
 use schunk::canopen::cia402::{Controlword, DriveState};
 use schunk::canopen::emcy::{EmcyCode, ErrorRegister};
 use schunk::canopen::heartbeat::NmtState;
@@ -62,8 +62,8 @@ struct Sim {
 }
 
 impl Sim {
-    fn start(bus: &MemoryBus) -> Self {
-        let endpoint: MemoryEndpoint = bus.endpoint();
+    fn start(bus: &TestBus) -> Self {
+        let endpoint = bus.endpoint();
         let (commands, rx) = mpsc::channel::<Command>();
         let stop = Arc::new(AtomicBool::new(false));
         let stopping = Arc::clone(&stop);
@@ -72,7 +72,7 @@ impl Sim {
             let modules = modules().iter().map(CanOpenNode::module).collect();
             let mut emu = Emulator::new(modules, FaultPlan::default(), Duration::from_millis(1));
             while !stopping.load(Ordering::Relaxed) {
-                if emu.run_once(&endpoint).is_err() {
+                if emu.run_once(endpoint.as_ref()).is_err() {
                     break;
                 }
                 while let Ok(cmd) = rx.try_recv() {
@@ -212,10 +212,10 @@ fn wait_event(
 #[test]
 fn boot_sdo_enable_and_move_joints_and_gripper_with_sync_cycles() {
     let _serial = serial();
-    let bus = MemoryBus::new("arm");
+    let bus = TestBus::new("arm");
     let ep = bus.endpoint();
     let sim = Sim::start(&bus);
-    let mut m = CanOpenMaster::new(&ep, config());
+    let mut m = CanOpenMaster::new(ep.as_ref(), config());
 
     // Boot-up of every node.
     m.wait_boot(&all_nodes(), LONG).unwrap();
@@ -376,10 +376,10 @@ fn boot_sdo_enable_and_move_joints_and_gripper_with_sync_cycles() {
 #[test]
 fn a_device_fault_is_reported_by_emcy_and_a_fault_reset_brings_the_drive_back() {
     let _serial = serial();
-    let bus = MemoryBus::new("arm");
+    let bus = TestBus::new("arm");
     let ep = bus.endpoint();
     let sim = Sim::start(&bus);
-    let mut m = CanOpenMaster::new(&ep, config());
+    let mut m = CanOpenMaster::new(ep.as_ref(), config());
     start_and_enable(&mut m);
     let mut setpoints = hold(&m);
     let targets: Vec<f64> = setpoints.iter().map(|(_, p)| *p).collect();
@@ -450,10 +450,10 @@ fn a_device_fault_is_reported_by_emcy_and_a_fault_reset_brings_the_drive_back() 
 #[test]
 fn a_set_point_jump_is_a_following_error() {
     let _serial = serial();
-    let bus = MemoryBus::new("arm");
+    let bus = TestBus::new("arm");
     let ep = bus.endpoint();
     let sim = Sim::start(&bus);
-    let mut m = CanOpenMaster::new(&ep, config());
+    let mut m = CanOpenMaster::new(ep.as_ref(), config());
     start_and_enable(&mut m);
     let mut setpoints = hold(&m);
     let targets: Vec<f64> = setpoints.iter().map(|(_, p)| *p).collect();
@@ -489,10 +489,10 @@ fn a_set_point_jump_is_a_following_error() {
 #[test]
 fn a_silenced_module_is_reported_lost_and_back() {
     let _serial = serial();
-    let bus = MemoryBus::new("arm");
+    let bus = TestBus::new("arm");
     let ep = bus.endpoint();
     let sim = Sim::start(&bus);
-    let mut m = CanOpenMaster::new(&ep, config());
+    let mut m = CanOpenMaster::new(ep.as_ref(), config());
     m.wait_boot(&all_nodes(), LONG).unwrap();
     m.nmt(NmtCommand::Start, NmtTarget::All).unwrap();
     m.poll(Duration::from_millis(300)).unwrap();
@@ -536,11 +536,11 @@ fn a_silenced_module_is_reported_lost_and_back() {
 #[test]
 fn dropped_frames_give_missing_pdos_and_typed_sdo_timeouts_but_no_panic() {
     let _serial = serial();
-    let bus = MemoryBus::new("arm");
+    let bus = TestBus::new("arm");
     let ep = bus.endpoint();
     let ep2 = bus.endpoint();
     let sim = Sim::start(&bus);
-    let mut m = CanOpenMaster::new(&ep, config());
+    let mut m = CanOpenMaster::new(ep.as_ref(), config());
     start_and_enable(&mut m);
     let mut setpoints = hold(&m);
     let targets: Vec<f64> = setpoints.iter().map(|(_, p)| *p).collect();
@@ -569,7 +569,7 @@ fn dropped_frames_give_missing_pdos_and_typed_sdo_timeouts_but_no_panic() {
     let mut c = config();
     c.sdo_retries = 0;
     c.sdo_timeout = Duration::from_millis(300);
-    let mut impatient = CanOpenMaster::new(&ep2, c);
+    let mut impatient = CanOpenMaster::new(ep2.as_ref(), c);
     let (mut ok, mut timeouts) = (0, 0);
     for _ in 0..40 {
         match impatient.read_u16(node(7), objects::STATUSWORD) {
@@ -588,11 +588,11 @@ fn dropped_frames_give_missing_pdos_and_typed_sdo_timeouts_but_no_panic() {
 #[test]
 fn emergency_stop_stops_every_module_for_good() {
     let _serial = serial();
-    let bus = MemoryBus::new("arm");
+    let bus = TestBus::new("arm");
     let ep = bus.endpoint();
     let raw = bus.endpoint();
     let sim = Sim::start(&bus);
-    let mut m = CanOpenMaster::new(&ep, config());
+    let mut m = CanOpenMaster::new(ep.as_ref(), config());
     start_and_enable(&mut m);
     let mut setpoints = hold(&m);
     let start = sim.axes();

@@ -8,6 +8,7 @@
 //! [`faults`] that drop, delay or silence frames and put the bus off.
 
 pub mod axis;
+pub mod build;
 pub mod canopen_node;
 pub mod config;
 pub mod faults;
