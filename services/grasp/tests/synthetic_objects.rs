@@ -275,7 +275,12 @@ fn an_object_shallower_than_the_grasp_depth_is_cut_at_the_bottom_and_still_answe
     // bottom and top cuts leave no band, so there are no support points: 2.2.3.
     let pts = box_view(0.7, 0.0, 0.04, 0.1, 0.025);
     let thesis = solve(&pts, Method::Thesis);
-    assert_eq!(thesis.path, GraspPath::SpecialViewpoint, "{}", thesis.reason);
+    assert_eq!(
+        thesis.path,
+        GraspPath::SpecialViewpoint,
+        "{}",
+        thesis.reason
+    );
     assert!(thesis.is_graspable(), "{}", thesis.reason);
     let improved = solve(&pts, Method::Improved);
     assert!(improved.is_graspable(), "{}", improved.reason);
