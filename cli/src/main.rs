@@ -1,5 +1,6 @@
 //! `autodidact`: starts the system, inspects it, benchmarks it.
 
+mod bench_can;
 mod bench_ipc;
 mod bench_perception;
 mod can_cmd;
@@ -242,6 +243,19 @@ enum BenchCmd {
     /// Time per simulated Kinect frame on one thread (render, shadow, noise).
     /// Time the grasp solver on the clouds grasp-eval's trials see, both methods side by
     /// side: total and per-stage p50 / p99 / max on one thread.
+    /// CANopen round trips against the emulated arm (in a thread on its own endpoint):
+    /// SDO read, SYNC -> all TPDOs, and the 10 ms SYNC cycle's period jitter.
+    Can {
+        /// `shm:NAME` (default: a fresh shared-memory bus) or a SocketCAN interface (vcan0).
+        #[arg(long)]
+        bus: Option<String>,
+        #[command(flatten)]
+        target: Target,
+        #[arg(long, default_value_t = 500)]
+        samples: usize,
+        #[arg(long)]
+        json: bool,
+    },
     Grasp {
         /// Mesh or scene files, as for grasp-eval.
         #[arg(long, num_args = 1.., required = true)]
@@ -542,6 +556,31 @@ fn run(cli: Cli) -> Result<(), String> {
                 println!("{}", serde_json::to_string(&r).map_err(|e| e.to_string())?);
             } else {
                 bench_perception::print(&r);
+            }
+            Ok(())
+        }
+        Cmd::Bench {
+            bench:
+                BenchCmd::Can {
+                    bus,
+                    target,
+                    samples,
+                    json,
+                },
+        } => {
+            let cfg = transport::load_config(
+                &target.config_dir().join("transport.toml"),
+                target.prefix.as_deref(),
+            )
+            .map_err(|e| e.to_string())?;
+            let report = bench_can::bench_can(bus.as_deref(), &cfg, samples)?;
+            if json {
+                println!(
+                    "{}",
+                    serde_json::to_string_pretty(&report).map_err(|e| e.to_string())?
+                );
+            } else {
+                print!("{}", bench_can::render(&report));
             }
             Ok(())
         }

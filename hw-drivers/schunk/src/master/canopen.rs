@@ -385,6 +385,9 @@ pub struct CanOpenMaster<'a> {
     dropped_events: u64,
     cycle: u64,
     last_sync: Option<Instant>,
+    /// The slot of the last SYNC: the next is one period later (the period is kept on the
+    /// slots, so the RPDOs sent before each SYNC do not make every period longer).
+    last_slot: Option<Instant>,
 }
 
 impl<'a> CanOpenMaster<'a> {
@@ -403,6 +406,7 @@ impl<'a> CanOpenMaster<'a> {
             dropped_events: 0,
             cycle: 0,
             last_sync: None,
+            last_slot: None,
         }
     }
 
@@ -984,11 +988,20 @@ impl<'a> CanOpenMaster<'a> {
 
     // ----- SYNC cycle -----------------------------------------------------------------------
 
+    /// How long before a SYNC slot the master stops blocking and polls instead.
+    const SYNC_SPIN: Duration = Duration::from_micros(600);
+
+    /// When the last SYNC was sent.
+    pub fn last_sync(&self) -> Option<Instant> {
+        self.last_sync
+    }
+
     /// One SYNC cycle (CiA 301 §7.2.5, reference 1.4 PDO mapping): for each `(node, set-point)`
     /// (rad or m) an RPDO1 with controlword enable operation + enable interpolation (0x001F)
     /// and the set-point in device units, then SYNC; then the TPDO1 and TPDO2 of every node
-    /// until all arrived or [`MasterConfig::pdo_timeout`] passed. SYNCs are never closer than
-    /// [`MasterConfig::sync_period`]: the cycle first waits (processing frames) for its slot.
+    /// until all arrived or [`MasterConfig::pdo_timeout`] passed. SYNCs keep to a grid of
+    /// [`MasterConfig::sync_period`]: the cycle first waits (processing frames) for its slot, one
+    /// period after the last one (a cycle more than a period late starts a new grid).
     ///
     /// Nothing is sent if a set-point names a node that is unknown, NMT stopped, known to be in
     /// fault, or not enabled; nodes without a set-point keep their last one (the drive holds
@@ -1014,11 +1027,20 @@ impl<'a> CanOpenMaster<'a> {
             })?;
             rpdos.push((node, device));
         }
-        if let Some(next) = self
-            .last_sync
+        let slot = self
+            .last_slot
             .and_then(|t| t.checked_add(self.config.sync_period))
-        {
-            self.poll_until(next)?;
+            // A cycle that came more than a period late starts a new grid.
+            .filter(|next| Instant::now() <= *next + self.config.sync_period);
+        if let Some(next) = slot {
+            // Blocking receives wake up late by up to a few hundred µs: wait blocking until
+            // shortly before the slot, then poll without blocking up to it (measured with
+            // `autodidact bench can`).
+            self.poll_until(next.checked_sub(Self::SYNC_SPIN).unwrap_or(next))?;
+            while Instant::now() < next {
+                self.poll(Duration::ZERO)?;
+                std::hint::spin_loop();
+            }
         } else {
             self.poll(Duration::ZERO)?;
         }
@@ -1038,6 +1060,7 @@ impl<'a> CanOpenMaster<'a> {
         self.send(&Sync::default().to_frame())?;
         let sync_at = Instant::now();
         self.last_sync = Some(sync_at);
+        self.last_slot = Some(slot.unwrap_or(sync_at));
         self.cycle += 1;
 
         let expected: Vec<NodeId> = self
