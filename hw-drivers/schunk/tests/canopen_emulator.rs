@@ -586,6 +586,39 @@ fn dropped_frames_give_missing_pdos_and_typed_sdo_timeouts_but_no_panic() {
 }
 
 #[test]
+fn delayed_frames_still_move_the_arm_and_answer_sdo() {
+    let _serial = serial();
+    let bus = TestBus::new("arm");
+    let ep = bus.endpoint();
+    let sim = Sim::start(&bus);
+    let mut m = CanOpenMaster::new(ep.as_ref(), config());
+    start_and_enable(&mut m);
+    // Every frame the modules send leaves 30 ms late: three SYNC periods.
+    sim.with(|e| e.faults.delay_s = 0.03);
+    let mut setpoints = hold(&m);
+    let mut targets: Vec<f64> = setpoints.iter().map(|(_, p)| *p).collect();
+    targets[0] += 0.02;
+    // TPDOs come in cycles late (a TPDO carries no cycle number: a late one passes for the
+    // current cycle's, so the positions lag); no cycle fails, SDO still answers.
+    drive_to(&mut m, &mut setpoints, &targets, 60);
+    m.read_u16(node(3), objects::STATUSWORD).unwrap();
+    // The arm followed the set-points all the same: once the delay is lifted, the master
+    // sees node 3 at its target.
+    sim.with(|e| e.faults.delay_s = 0.0);
+    let hold_now = setpoints.clone();
+    let mut last = None;
+    for _ in 0..50 {
+        last = m.sync_cycle(&hold_now).unwrap().nodes[&node(3)].position;
+    }
+    let p = last.expect("node 3 reports its position");
+    assert!(
+        (p - targets[0]).abs() < 1e-3,
+        "node 3 at {p}, set {}",
+        targets[0]
+    );
+}
+
+#[test]
 fn emergency_stop_stops_every_module_for_good() {
     let _serial = serial();
     let bus = TestBus::new("arm");
