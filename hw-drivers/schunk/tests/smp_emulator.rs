@@ -10,7 +10,8 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use std::thread::JoinHandle;
 use std::time::{Duration, Instant};
 
-use schunk::bus::memory::{MemoryBus, MemoryEndpoint};
+mod common;
+use common::TestBus;
 use schunk::bus::{CanBus, Received};
 use schunk::driver::smp::{MotionEnd, SmpError, SmpEvent, SmpModule};
 use schunk::emulator::Emulator;
@@ -25,14 +26,19 @@ const LONG: Duration = Duration::from_secs(30);
 
 /// An emulator running in a thread until dropped.
 struct Sim {
-    bus: MemoryBus,
+    bus: TestBus,
     stop: Arc<AtomicBool>,
     thread: Option<JoinHandle<()>>,
+    /// One emulator at a time: on vcan every test shares the one bus (and its module ids).
+    _serial: std::sync::MutexGuard<'static, ()>,
 }
+
+static SERIAL: std::sync::Mutex<()> = std::sync::Mutex::new(());
 
 impl Sim {
     fn start(configs: Vec<SmpNodeConfig>, faults: FaultPlan, obstacle: Option<(u8, f32)>) -> Self {
-        let bus = MemoryBus::new("smp-test");
+        let serial = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
+        let bus = TestBus::new("smp-test");
         let endpoint = bus.endpoint();
         let stop = Arc::new(AtomicBool::new(false));
         let running = Arc::clone(&stop);
@@ -52,7 +58,7 @@ impl Sim {
                 .collect();
             let mut emulator = Emulator::new(modules, faults, Duration::from_millis(2));
             while !running.load(Ordering::Relaxed) {
-                if emulator.run_once(&endpoint).is_err() {
+                if emulator.run_once(endpoint.as_ref()).is_err() {
                     break;
                 }
             }
@@ -61,6 +67,7 @@ impl Sim {
             bus,
             stop,
             thread: Some(thread),
+            _serial: serial,
         }
     }
 
@@ -72,7 +79,7 @@ impl Sim {
         )
     }
 
-    fn endpoint(&self) -> MemoryEndpoint {
+    fn endpoint(&self) -> Box<dyn CanBus + Send> {
         self.bus.endpoint()
     }
 }
@@ -111,7 +118,7 @@ fn refused_code(e: SmpError) -> Code {
 fn the_gripper_is_referenced_moved_and_read_back_next_to_a_joint() {
     let sim = Sim::arm();
     let (ge, je) = (sim.endpoint(), sim.endpoint());
-    let (mut g, mut j) = (driver(&ge, GRIPPER), driver(&je, JOINT));
+    let (mut g, mut j) = (driver(ge.as_ref(), GRIPPER), driver(je.as_ref(), JOINT));
 
     let s = g.get_state(StateMode::ALL).unwrap();
     assert_eq!((s.state, s.error), (StateByte(0x20), Code::NO_ERROR));
@@ -159,7 +166,7 @@ fn the_gripper_is_referenced_moved_and_read_back_next_to_a_joint() {
 fn targets_beyond_the_soft_limits_are_refused() {
     let sim = Sim::arm();
     let ge = sim.endpoint();
-    let mut g = driver(&ge, GRIPPER);
+    let mut g = driver(ge.as_ref(), GRIPPER);
     referenced_gripper(&mut g);
     assert_eq!(
         g.get_config(ConfigParam::SoftHigh).unwrap(),
@@ -188,7 +195,7 @@ fn targets_beyond_the_soft_limits_are_refused() {
 fn emergency_stop_refuses_motion_until_acknowledged() {
     let sim = Sim::arm();
     let ge = sim.endpoint();
-    let mut g = driver(&ge, GRIPPER);
+    let mut g = driver(ge.as_ref(), GRIPPER);
     referenced_gripper(&mut g);
     g.set_target_vel(10.0).unwrap();
     g.move_pos(60.0).unwrap();
@@ -238,7 +245,7 @@ fn an_injected_fault_is_reported_spontaneously_and_cleared_by_ack() {
     };
     let sim = Sim::start(vec![SmpNodeConfig::joint(JOINT)], plan, None);
     let je = sim.endpoint();
-    let mut j = driver(&je, JOINT);
+    let mut j = driver(je.as_ref(), JOINT);
     let deadline = Instant::now() + LONG;
     let event = loop {
         match j.next_event(Duration::from_secs(1)).unwrap() {
@@ -268,7 +275,7 @@ fn an_injected_fault_is_reported_spontaneously_and_cleared_by_ack() {
 fn periodic_get_state_arrives_as_events_until_period_zero() {
     let sim = Sim::arm();
     let ge = sim.endpoint();
-    let mut g = driver(&ge, GRIPPER);
+    let mut g = driver(ge.as_ref(), GRIPPER);
     let first = g.get_state_periodic(0.05, StateMode::POSITION).unwrap();
     assert_eq!(first.state, StateByte(0x20));
     g.poll(Duration::from_secs(1)).unwrap();
@@ -291,7 +298,7 @@ fn periodic_get_state_arrives_as_events_until_period_zero() {
 fn unknown_commands_are_answered_with_info_unknown_command() {
     let sim = Sim::arm();
     let ge = sim.endpoint();
-    let mut g = driver(&ge, GRIPPER);
+    let mut g = driver(ge.as_ref(), GRIPPER);
     for command in [0x42u8, 0xB7, 0x82, 0xFF] {
         let e = g
             .request(&Request::Unknown {
@@ -310,7 +317,7 @@ fn a_blocked_motion_and_a_soft_limit_end_the_wait() {
     config.reference_position = 0.069;
     let sim = Sim::start(vec![config], FaultPlan::default(), Some((GRIPPER, 0.02)));
     let ge = sim.endpoint();
-    let mut g = driver(&ge, GRIPPER);
+    let mut g = driver(ge.as_ref(), GRIPPER);
     g.reference().unwrap();
     assert_eq!(g.wait_motion(LONG).unwrap(), MotionEnd::Reached(69.0));
     g.set_target_acc(300.0).unwrap();
@@ -337,7 +344,7 @@ fn a_blocked_motion_and_a_soft_limit_end_the_wait() {
 }
 
 /// Every frame the sniffer saw until the bus is quiet for a moment.
-fn sniffed(sniffer: &MemoryEndpoint) -> Vec<CanFrame> {
+fn sniffed(sniffer: &dyn CanBus) -> Vec<CanFrame> {
     let mut out = Vec::new();
     while let Ok(Received::Frame(f)) = sniffer.recv(Duration::from_millis(300)) {
         out.push(f);
@@ -359,7 +366,7 @@ fn the_reference_exchanges_of_1_2_11_go_over_the_bus_byte_for_byte() {
         None,
     );
     let (ge, sniffer) = (sim.endpoint(), sim.endpoint());
-    let mut g = driver(&ge, GRIPPER);
+    let mut g = driver(ge.as_ref(), GRIPPER);
     const OK: [u8; 2] = [0x4F, 0x4B];
 
     assert_eq!(
@@ -367,7 +374,7 @@ fn the_reference_exchanges_of_1_2_11_go_over_the_bus_byte_for_byte() {
         ConfigValue::UnitSystem(schunk::smp::UnitSystem::Millimetre)
     );
     assert_eq!(
-        sniffed(&sniffer),
+        sniffed(sniffer.as_ref()),
         frames(&[
             (0x50C, &[0x02, 0x80, 0x06]),
             (0x70C, &[0x03, 0x80, 0x06, 0x00])
@@ -376,7 +383,7 @@ fn the_reference_exchanges_of_1_2_11_go_over_the_bus_byte_for_byte() {
     g.reference().unwrap();
     g.wait_motion(LONG).unwrap();
     assert_eq!(
-        sniffed(&sniffer),
+        sniffed(sniffer.as_ref()),
         frames(&[
             (0x50C, &[0x01, 0x92]),
             (0x70C, &[0x03, 0x92, OK[0], OK[1]]),
@@ -386,7 +393,7 @@ fn the_reference_exchanges_of_1_2_11_go_over_the_bus_byte_for_byte() {
     g.set_target_vel(12.2).unwrap();
     g.set_target_cur(1.0).unwrap();
     assert_eq!(
-        sniffed(&sniffer),
+        sniffed(sniffer.as_ref()),
         frames(&[
             (0x50C, &[0x05, 0xA0, 0x33, 0x33, 0x43, 0x41]),
             (0x70C, &[0x03, 0xA0, 0x4F, 0x4B]),
@@ -405,7 +412,7 @@ fn the_reference_exchanges_of_1_2_11_go_over_the_bus_byte_for_byte() {
         "later 05 94 00 00 20 41"
     );
     assert_eq!(
-        sniffed(&sniffer),
+        sniffed(sniffer.as_ref()),
         frames(&[
             (0x50C, &[0x05, 0xB1, 0x00, 0x00, 0x20, 0x41]),
             (0x70C, &[0x05, 0xB1, 0x00, 0x00, 0xA0, 0x40]),
@@ -415,7 +422,7 @@ fn the_reference_exchanges_of_1_2_11_go_over_the_bus_byte_for_byte() {
     g.move_vel(30.0).unwrap();
     g.stop().unwrap();
     assert_eq!(
-        sniffed(&sniffer),
+        sniffed(sniffer.as_ref()),
         frames(&[
             (0x50C, &[0x05, 0xB5, 0x00, 0x00, 0xF0, 0x41]),
             (0x70C, &[0x03, 0xB5, 0x4F, 0x4B]),
@@ -427,7 +434,7 @@ fn the_reference_exchanges_of_1_2_11_go_over_the_bus_byte_for_byte() {
     assert!(g.detailed_error().unwrap().is_some());
     g.ack().unwrap();
     assert_eq!(
-        sniffed(&sniffer),
+        sniffed(sniffer.as_ref()),
         frames(&[
             (0x50C, &[0x01, 0x90]),
             (0x70C, &[0x03, 0x90, 0x4F, 0x4B]),
@@ -442,7 +449,7 @@ fn the_reference_exchanges_of_1_2_11_go_over_the_bus_byte_for_byte() {
     assert!(g.toggle_impulse_messages().unwrap());
     g.set_config(ConfigValue::ModuleId(12)).unwrap();
     g.get_state(StateMode::ALL).unwrap();
-    let seen = sniffed(&sniffer);
+    let seen = sniffed(sniffer.as_ref());
     assert_eq!(
         seen[..6],
         frames(&[
@@ -472,7 +479,7 @@ fn the_driver_survives_a_bus_that_drops_thirty_percent_of_the_replies() {
     };
     let sim = Sim::start(vec![SmpNodeConfig::joint(JOINT)], plan, None);
     let (je, sniffer) = (sim.endpoint(), sim.endpoint());
-    let mut j = SmpModule::new(&je, JOINT)
+    let mut j = SmpModule::new(je.as_ref(), JOINT)
         .with_timeout(Duration::from_millis(400))
         .with_retries(40);
     let mut requests = 0;
@@ -498,7 +505,7 @@ fn the_driver_survives_a_bus_that_drops_thirty_percent_of_the_replies() {
     let s = j.get_state(StateMode::ALL).unwrap();
     requests += 1;
     assert_eq!(s.position, Some(4.0));
-    let sent = sniffed(&sniffer)
+    let sent = sniffed(sniffer.as_ref())
         .iter()
         .filter(|f| f.id() == 0x500 + u16::from(JOINT))
         .count();
