@@ -84,7 +84,7 @@ pub struct ThesisParams {
     pub phi_sup: f32,
     /// Φ_nn: fraction of support points kept, nearest to the tip first (eq. 2.20–2.21). 0.7.
     pub phi_nn: f32,
-    /// Voxel edge of the downsizing after Φ_nn ([20], fig. 2.13) (m). Not in chapter 4;
+    /// Voxel edge of the downsizing after Φ_nn (thesis ref. \[20\], fig. 2.13) (m). Not in chapter 4;
     /// default 0.005, a third of the pad width.
     pub downsize_leaf_m: f32,
     /// Radius of the neighbourhood the principal curvatures are fitted over (m). Default 0.01.

@@ -65,7 +65,7 @@ pub fn nearest_neighbour_reduction(
     by_distance.into_iter().map(|(_, p)| p).collect()
 }
 
-/// The downsizing of [20] (PCL's voxel grid): one point per occupied voxel of edge `leaf_m`,
+/// The downsizing of thesis ref. \[20\] (PCL's voxel grid): one point per occupied voxel of edge `leaf_m`,
 /// the centroid of its points, in voxel order (deterministic).
 pub fn downsize(points: &[Point3<f32>], leaf_m: f32) -> Vec<Point3<f32>> {
     let mut voxels: HashMap<[i32; 3], (nalgebra::Vector3<f64>, u32)> = HashMap::new();
