@@ -67,7 +67,7 @@ const MIN_STRIP_POINTS: usize = 4;
 /// quantiles 63–64 mm); trimming more cuts the few points that mark a cylinder's widest
 /// chord (2 % makes a 66 mm can look 62 mm wide, and the jaws land on it). A density filter
 /// (drop points with few neighbours) was tried instead and thinned cup walls away.
-const EDGE_TRIM: f32 = 0.005;
+const EDGE_TRIM: f32 = 0.01;
 
 /// Runs the search over `points` (the object, base frame, finite) standing on `table_z_m`.
 pub fn footprint_search(
