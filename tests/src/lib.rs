@@ -152,6 +152,29 @@ pub fn spawn_capture(dir: &Path, config: &Path, extra: &[&str]) -> ChildGuard {
     .expect("start autodidact-capture")
 }
 
+/// Starts service binary `name` (`autodidact-perception`, …) with `--config DIR/CONFIG`, its
+/// stderr in `DIR/LOG`; stopped when the guard drops.
+pub fn spawn_service(dir: &Path, name: &str, config: &str, log: &str) -> ChildGuard {
+    let log = std::fs::File::create(dir.join(log)).expect("service log");
+    ChildGuard::spawn(
+        name,
+        Command::new(bin(name))
+            .arg("--config")
+            .arg(dir.join(config))
+            .stdout(Stdio::null())
+            .stderr(log),
+    )
+    .unwrap_or_else(|e| panic!("start {name}: {e}"))
+}
+
+/// A `capture.toml` that simulates `scene` (relative to `config/`) at `rate_hz`.
+pub fn sim_capture_toml(scene: &str, rate_hz: f64) -> String {
+    format!(
+        "backend = \"sim\"\nrate_hz = {rate_hz:?}\n[sim]\nscene = {:?}\n",
+        repo_config_dir().join(scene).display().to_string()
+    )
+}
+
 /// What `spawn_capture` logged.
 pub fn capture_log(dir: &Path) -> String {
     std::fs::read_to_string(dir.join("capture.log")).unwrap_or_default()

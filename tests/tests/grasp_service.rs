@@ -1,7 +1,6 @@
 //! Capture (simulator) → perception → grasp over shared memory: grasps for the tracked object
 //! arrive with the stage stamps of all three processes, and one of them can be executed.
 
-use std::process::{Command, Stdio};
 use std::time::Duration;
 
 use autodidact_tests::*;
@@ -13,35 +12,20 @@ use transport::{MessageSubscriber, Recv, Transport};
 fn grasp_publishes_a_grasp_for_the_tracked_object_of_simulated_frames() {
     let dir = TempDir::new("grasp_service");
     let prefix = unique_prefix("grasp_service");
-    let scene = repo_config_dir().join("scenes/table_primitives.toml");
     let config = write_configs(
         dir.path(),
         &prefix,
         307_200,
-        &format!(
-            "backend = \"sim\"\nrate_hz = 10.0\n[sim]\nscene = {:?}\n",
-            scene.display().to_string()
-        ),
+        &sim_capture_toml("scenes/table_primitives.toml", 10.0),
     );
     let _capture = spawn_capture(dir.path(), &config, &[]);
-    let _perception = ChildGuard::spawn(
+    let _perception = spawn_service(
+        dir.path(),
         "autodidact-perception",
-        Command::new(bin("autodidact-perception"))
-            .arg("--config")
-            .arg(dir.path().join("perception.toml"))
-            .stdout(Stdio::null())
-            .stderr(std::fs::File::create(dir.path().join("perception.log")).unwrap()),
-    )
-    .unwrap();
-    let _grasp = ChildGuard::spawn(
-        "autodidact-grasp",
-        Command::new(bin("autodidact-grasp"))
-            .arg("--config")
-            .arg(dir.path().join("grasp.toml"))
-            .stdout(Stdio::null())
-            .stderr(std::fs::File::create(dir.path().join("grasp.log")).unwrap()),
-    )
-    .unwrap();
+        "perception.toml",
+        "perception.log",
+    );
+    let _grasp = spawn_service(dir.path(), "autodidact-grasp", "grasp.toml", "grasp.log");
     let log = || {
         let read = |name: &str| std::fs::read_to_string(dir.path().join(name)).unwrap_or_default();
         format!(

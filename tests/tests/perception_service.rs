@@ -1,7 +1,6 @@
 //! Capture (simulator) → perception over shared memory: objects and the tracked object arrive
 //! with the stage stamps of both processes.
 
-use std::process::{Command, Stdio};
 use std::time::Duration;
 
 use autodidact_tests::*;
@@ -13,26 +12,19 @@ use transport::{CloudSubscriber, MessageSubscriber, Recv, Transport};
 fn perception_publishes_objects_and_the_tracked_object_of_simulated_frames() {
     let dir = TempDir::new("perception_service");
     let prefix = unique_prefix("perception_service");
-    let scene = repo_config_dir().join("scenes/table_primitives.toml");
     let config = write_configs(
         dir.path(),
         &prefix,
         307_200,
-        &format!(
-            "backend = \"sim\"\nrate_hz = 10.0\n[sim]\nscene = {:?}\n",
-            scene.display().to_string()
-        ),
+        &sim_capture_toml("scenes/table_primitives.toml", 10.0),
     );
     let _capture = spawn_capture(dir.path(), &config, &[]);
-    let _perception = ChildGuard::spawn(
+    let _perception = spawn_service(
+        dir.path(),
         "autodidact-perception",
-        Command::new(bin("autodidact-perception"))
-            .arg("--config")
-            .arg(dir.path().join("perception.toml"))
-            .stdout(Stdio::null())
-            .stderr(std::fs::File::create(dir.path().join("perception.log")).unwrap()),
-    )
-    .unwrap();
+        "perception.toml",
+        "perception.log",
+    );
     let log = || std::fs::read_to_string(dir.path().join("perception.log")).unwrap_or_default();
     let t = Transport::open("test_perception", &transport_config(dir.path())).unwrap();
     let objects =
