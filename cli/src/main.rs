@@ -1,6 +1,8 @@
 //! `autodidact`: starts the system, inspects it, benchmarks it.
 
+mod arm_cmd;
 mod bench_can;
+mod bench_ik;
 mod bench_ipc;
 mod bench_perception;
 mod can_cmd;
@@ -173,6 +175,48 @@ enum Cmd {
         #[command(subcommand)]
         can: CanCmd,
     },
+    /// The arm's kinematics offline (robot base frame; rad, m).
+    Arm {
+        #[command(subcommand)]
+        arm: ArmCmd,
+    },
+}
+
+#[derive(Debug, Subcommand)]
+enum ArmCmd {
+    /// The TCP pose of 7 joint angles (rad); joints outside their limits are refused.
+    /// `--json`: `position` [x, y, z] m, `orientation` [x, y, z, w], `rpy_rad`, `joints`.
+    #[command(allow_negative_numbers = true)]
+    Fk {
+        /// arm_1_joint … arm_7_joint (rad).
+        #[arg(num_args = 7, required = true, value_names = ["J1", "J2", "J3", "J4", "J5", "J6", "J7"])]
+        joints: Vec<f64>,
+        /// A file with a `[kinematics]` table (config/arm.toml; default: the built-in cob3-9
+        /// values it ships).
+        #[arg(long)]
+        config: Option<PathBuf>,
+        #[arg(long)]
+        json: bool,
+    },
+    /// Joint angles that put the TCP at a pose (position m, orientation quaternion x y z w),
+    /// nearest to the seed. Fails (exit code 1, the reason on stderr) when the pose is out of
+    /// reach or blocked by a joint limit. `--json`: `joints`, `iterations`,
+    /// `position_error_m`, `orientation_error_rad`, or `error`.
+    #[command(allow_negative_numbers = true)]
+    Ik {
+        #[arg(num_args = 7, required = true, value_names = ["X", "Y", "Z", "QX", "QY", "QZ", "QW"])]
+        pose: Vec<f64>,
+        /// The posture to stay near, usually the current one: 7 angles (rad) in one argument,
+        /// comma- or space-separated (`--seed -0.1,0.2,0,1.2,0,0.5,0` or `--seed "-0.1 0.2 …"`);
+        /// default: home, all zeros.
+        #[arg(long, allow_hyphen_values = true, value_name = "J1,…,J7")]
+        seed: Option<String>,
+        /// A file with a `[kinematics]` table (default: the built-in cob3-9 values).
+        #[arg(long)]
+        config: Option<PathBuf>,
+        #[arg(long)]
+        json: bool,
+    },
 }
 
 #[derive(Debug, Subcommand)]
@@ -297,6 +341,18 @@ enum BenchCmd {
         #[arg(long, conflicts_with = "points")]
         sweep: bool,
         /// One JSON object (per size) instead of a table.
+        #[arg(long)]
+        json: bool,
+    },
+    /// IK time per solve, side by side: seeded with the previous sample of a trajectory
+    /// (1 cm / 0.02 rad steps), from the home pose, and top-down table targets from the home
+    /// pose; p50 / p99 / max and success rate.
+    Ik {
+        /// Targets per case.
+        #[arg(long, default_value_t = 2000)]
+        samples: usize,
+        #[arg(long, default_value_t = 1)]
+        seed: u64,
         #[arg(long)]
         json: bool,
     },
@@ -634,6 +690,51 @@ fn run(cli: Cli) -> Result<(), String> {
                     r.frame_max_ms,
                     r.valid_points
                 );
+            }
+            Ok(())
+        }
+        Cmd::Arm {
+            arm:
+                ArmCmd::Fk {
+                    joints,
+                    config,
+                    json,
+                },
+        } => {
+            println!("{}", arm_cmd::fk(&joints, config.as_deref(), json)?);
+            Ok(())
+        }
+        Cmd::Arm {
+            arm:
+                ArmCmd::Ik {
+                    pose,
+                    seed,
+                    config,
+                    json,
+                },
+        } => {
+            println!(
+                "{}",
+                arm_cmd::ik(&pose, seed.as_deref(), config.as_deref(), json)?
+            );
+            Ok(())
+        }
+        Cmd::Bench {
+            bench:
+                BenchCmd::Ik {
+                    samples,
+                    seed,
+                    json,
+                },
+        } => {
+            let report = bench_ik::run(samples, seed)?;
+            if json {
+                println!(
+                    "{}",
+                    serde_json::to_string_pretty(&report).map_err(|e| e.to_string())?
+                );
+            } else {
+                print!("{}", bench_ik::render(&report));
             }
             Ok(())
         }
