@@ -147,6 +147,10 @@ pub fn hz(t: &Transport, service: &str, opts: &HzOptions) -> Result<HzSummary, S
         Some(PayloadKind::Message { payload }) => Err(format!(
             "{service}: carries {payload} messages, not clouds; hz measures cloud services"
         )),
+        Some(PayloadKind::RequestResponse { request, .. }) => Err(format!(
+            "{service}: a request-response service ({request} requests), not clouds; hz \
+             measures cloud services"
+        )),
         _ => hz_typed::<CloudHeader>(t, service, opts),
     }
 }

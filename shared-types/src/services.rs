@@ -12,6 +12,10 @@ pub const PERCEPTION_TRACKED: &str = "perception/tracked";
 pub const GRASP_POSE: &str = "grasp/pose";
 pub const ARM_GOAL: &str = "arm/goal";
 pub const ARM_STATE: &str = "arm/state";
+/// The supervisor's heartbeat to the arm (`Heartbeat`); the arm stops without it.
+pub const ARM_HEARTBEAT: &str = "arm/heartbeat";
+/// Emergency stop for the arm from any client (`EmergencyStop`), served by a thread of its own.
+pub const ARM_EMERGENCY_STOP: &str = "arm/emergency_stop";
 pub const SUPERVISOR_STATE: &str = "supervisor/state";
 /// Simulation only: true labels per pixel and true object poses beside each frame.
 pub const SIM_TRUTH: &str = "sim/truth";
@@ -29,6 +33,11 @@ pub enum PayloadKind {
     Labels { header: &'static str },
     /// One fixed-size message of the named type.
     Message { payload: &'static str },
+    /// Request-response: one fixed-size request and one fixed-size response.
+    RequestResponse {
+        request: &'static str,
+        response: &'static str,
+    },
 }
 
 /// What a service carries and who publishes it.
@@ -76,9 +85,28 @@ pub const ALL: &[ServiceInfo] = &[
     },
     ServiceInfo {
         name: ARM_GOAL,
-        payload: PayloadKind::Message { payload: "ArmGoal" },
+        payload: PayloadKind::RequestResponse {
+            request: "ArmGoal",
+            response: "ArmGoalReply",
+        },
         producer: StageId::Supervisor,
-        description: "commands for the arm controller",
+        description: "goals for the arm controller (request-response: accepted or refused)",
+    },
+    ServiceInfo {
+        name: ARM_HEARTBEAT,
+        payload: PayloadKind::Message {
+            payload: "Heartbeat",
+        },
+        producer: StageId::Supervisor,
+        description: "the supervisor's heartbeat; the arm stops without it",
+    },
+    ServiceInfo {
+        name: ARM_EMERGENCY_STOP,
+        payload: PayloadKind::Message {
+            payload: "EmergencyStop",
+        },
+        producer: StageId::Tool,
+        description: "emergency stop of every arm module, from any client",
     },
     ServiceInfo {
         name: ARM_STATE,

@@ -64,6 +64,14 @@ pub enum TransportError {
         reason: String,
     },
 
+    /// A request got no response in time: no server runs, or it is stuck.
+    #[error("{service}: no response within {waited_ms} ms ({servers} servers connected)")]
+    NoResponse {
+        service: String,
+        waited_ms: u64,
+        servers: usize,
+    },
+
     /// Fewer subscribers than required connected in time.
     #[error("{service}: {connected} of {wanted} subscribers connected within {waited_ms} ms")]
     SubscribersMissing {

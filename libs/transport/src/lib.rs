@@ -38,6 +38,7 @@ pub mod labels;
 pub mod logging;
 pub mod message;
 pub mod node;
+pub mod request;
 mod service;
 pub mod service_main;
 pub mod wakeup;
@@ -54,4 +55,5 @@ pub use node::{
     CleanupReport, NodeInfo, NodeLiveness, ServiceEntry, Transport, default_config_dir,
     iceoryx2_config, list_nodes, list_services, load_config, remove_prefix_leftovers,
 };
+pub use request::{RequestClient, RequestServer};
 pub use wakeup::Recv;

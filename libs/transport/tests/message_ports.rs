@@ -115,3 +115,51 @@ fn label_image_arrives_with_its_truth_header_and_a_wrong_layout_is_refused() {
         "{err}"
     );
 }
+
+#[test]
+fn a_request_gets_its_response_and_without_a_server_the_client_says_so() {
+    use shared_types::msg::arm::{ArmGoal, ArmGoalReply};
+    use transport::{RequestClient, RequestServer};
+    let cfg = config("request");
+    let t = Transport::open("client", &cfg).unwrap();
+    let client = RequestClient::<ArmGoal, ArmGoalReply>::new(&t, "arm/goal").unwrap();
+    // No server yet: a clear error after the timeout, naming the service.
+    let e = client
+        .request(ArmGoal::default(), Duration::from_millis(150))
+        .unwrap_err();
+    assert!(matches!(e, TransportError::NoResponse { servers: 0, .. }), "{e}");
+    assert!(e.to_string().contains("arm/goal"), "{e}");
+    // A server in another thread (its own node) answering with the goal id doubled.
+    let stop = std::sync::Arc::new(std::sync::atomic::AtomicBool::new(false));
+    let s = stop.clone();
+    let server = std::thread::spawn(move || {
+        let t = Transport::open("server", &cfg).unwrap();
+        let server = RequestServer::<ArmGoal, ArmGoalReply>::new(&t, "arm/goal").unwrap();
+        let mut served = 0;
+        while !s.load(std::sync::atomic::Ordering::Relaxed) {
+            served += server
+                .serve(|g| ArmGoalReply {
+                    goal_id: g.goal_id * 2,
+                    accepted: 1,
+                    ..Default::default()
+                })
+                .unwrap();
+            std::thread::sleep(Duration::from_millis(1));
+        }
+        served
+    });
+    for id in 1..=3u64 {
+        let r = client
+            .request(
+                ArmGoal {
+                    goal_id: id,
+                    ..Default::default()
+                },
+                Duration::from_secs(5),
+            )
+            .unwrap();
+        assert_eq!((r.goal_id, r.accepted), (2 * id, 1));
+    }
+    stop.store(true, std::sync::atomic::Ordering::Relaxed);
+    assert!(server.join().unwrap() >= 3);
+}

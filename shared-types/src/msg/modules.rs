@@ -54,6 +54,9 @@ pub enum FaultKind {
     DelayFrames = 4,
     /// Put the bus off for `duration_ms` (shared-memory buses only).
     BusOff = 5,
+    /// Not a fault: the simulated world tells the gripper `node` that its jaws meet an object
+    /// at the jaw distance `value` (m) while closing; a negative `value` clears it.
+    Obstacle = 6,
 }
 
 impl FaultKind {
@@ -64,13 +67,14 @@ impl FaultKind {
             3 => Some(Self::DropFrames),
             4 => Some(Self::DelayFrames),
             5 => Some(Self::BusOff),
+            6 => Some(Self::Obstacle),
             _ => None,
         }
     }
 }
 
 /// `sim/schunk_faults`: a fault to inject now.
-#[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
+#[derive(Debug, Default, Clone, Copy, PartialEq, ZeroCopySend)]
 #[type_name("autodidact::FaultCommand")]
 #[repr(C)]
 pub struct FaultCommand {

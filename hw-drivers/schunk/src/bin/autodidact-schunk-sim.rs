@@ -14,7 +14,7 @@ use schunk::emulator::{Emulator, ModuleKind, build::build_modules, faults::Silen
 use shared_types::clock::monotonic_ns;
 use shared_types::msg::modules::{FaultCommand, FaultKind, MAX_MODULES, ModuleStates};
 use shared_types::services::SIM_SCHUNK_FAULTS;
-use tracing::{info, warn};
+use tracing::{debug, info, warn};
 use transport::{MessagePublisher, MessageSubscriber, Transport};
 
 /// Emulates Schunk modules on a CAN bus.
@@ -169,6 +169,21 @@ fn apply_fault(
             info!(ms = cmd.duration_ms, "bus-off");
             announce(bus, ControllerError::BusOff);
             *bus_off_until = Some(Instant::now() + Duration::from_millis(cmd.duration_ms as u64));
+        }
+        Some(FaultKind::Obstacle) => {
+            let obstacle = (cmd.value >= 0.0 && cmd.value.is_finite()).then_some(cmd.value);
+            match e.modules.iter_mut().find(|m| {
+                m.kind == ModuleKind::Gripper && u32::from(m.behaviour.node()) == cmd.node
+            }) {
+                Some(m) => {
+                    debug!(node = cmd.node, ?obstacle, "jaw obstacle");
+                    m.axis.obstacle = obstacle;
+                }
+                None => warn!(
+                    node = cmd.node,
+                    "obstacle for a node that is no gripper ignored"
+                ),
+            }
         }
         None => warn!(kind = cmd.kind, "unknown fault command ignored"),
     }

@@ -153,6 +153,8 @@ struct Drive {
     soft_limits: (i32, i32),
     ip_setpoint: i32,
     ip_period: InterpolationPeriod,
+    /// When the axis is planned to reach the last set-point (emulator seconds).
+    ip_due_s: f64,
     /// Profile position: the set-point was taken (statusword bit 12).
     setpoint_ack: bool,
     /// Statusword bit 11.
@@ -213,6 +215,7 @@ impl Drive {
             ),
             ip_setpoint: units.to_device_saturating(f64::from(cfg.initial)),
             ip_period: InterpolationPeriod::SCHUNK_DEFAULT,
+            ip_due_s: 0.0,
             setpoint_ack: false,
             internal_limit: false,
             emcy: VecDeque::new(),
@@ -367,8 +370,9 @@ impl Drive {
     }
 
     /// On SYNC: the latest interpolation set-point to the axis.
-    fn apply_setpoint(&mut self, axis: &mut Axis) {
+    fn apply_setpoint(&mut self, axis: &mut Axis, now_s: f64) {
         if !self.ip_active() {
+            self.ip_due_s = now_s;
             return;
         }
         let sp = self
@@ -376,16 +380,23 @@ impl Drive {
             .clamp(self.soft_limits.0, self.soft_limits.1);
         self.internal_limit = sp != self.ip_setpoint;
         let target = self.si(i64::from(sp));
-        // Time the axis still needs for the previous set-point (a late emulator thread).
-        let lag = match axis.motion {
-            Motion::Following { target, velocity } if velocity.abs() > 1e-9 => {
-                ((target - axis.position) / velocity).clamp(0.0, MAX_LAG_S)
+        // Time still needed for the previous set-point, as a drive's set-point buffer queues
+        // them: what is left of the previous window (SYNCs processed back to back by a late
+        // emulator thread), or the distance the axis is behind at its top speed (ticks that
+        // came late), whichever is longer. Not the distance over the planned velocity: an axis
+        // held back (jaws on an object) would stretch every later window with it, and crawl.
+        let behind = match axis.motion {
+            Motion::Following { target, .. } => {
+                (target - axis.position).abs() / self.base.max_velocity.max(1e-9)
             }
             _ => 0.0,
         };
-        if let Some(MotionEvent::FollowingError { .. }) =
-            axis.follow(target, self.ip_period_s() + lag)
-        {
+        let lag = ((self.ip_due_s - now_s) as f32)
+            .max(behind)
+            .clamp(0.0, MAX_LAG_S);
+        let window = self.ip_period_s() + lag;
+        self.ip_due_s = now_s + f64::from(window);
+        if let Some(MotionEvent::FollowingError { .. }) = axis.follow(target, window) {
             self.fault(axis, EmcyCode::FOLLOWING_ERROR);
         }
     }
@@ -672,8 +683,8 @@ impl CanOpenNode {
         out.extend(self.drive.emcy.drain(..).map(|e| e.to_frame(node)));
     }
 
-    fn on_sync(&mut self, axis: &mut Axis, node: NodeId, out: &mut Vec<CanFrame>) {
-        self.drive.apply_setpoint(axis);
+    fn on_sync(&mut self, axis: &mut Axis, node: NodeId, now_s: f64, out: &mut Vec<CanFrame>) {
+        self.drive.apply_setpoint(axis, now_s);
         self.flush_emcy(node, out);
         let d = &self.drive;
         out.push(
@@ -703,13 +714,7 @@ impl NodeBehaviour for CanOpenNode {
         Protocol::CanOpen
     }
 
-    fn on_frame(
-        &mut self,
-        axis: &mut Axis,
-        frame: &CanFrame,
-        _now_s: f64,
-        out: &mut Vec<CanFrame>,
-    ) {
+    fn on_frame(&mut self, axis: &mut Axis, frame: &CanFrame, now_s: f64, out: &mut Vec<CanFrame>) {
         let Some(node) = self.node else {
             return;
         };
@@ -739,7 +744,7 @@ impl NodeBehaviour for CanOpenNode {
         } else if self.nmt != NmtState::Operational {
             // Pre-operational: no PDOs, no SYNC.
         } else if id == CobId::Sync.raw() {
-            self.on_sync(axis, node, out);
+            self.on_sync(axis, node, now_s, out);
         } else if id == Rpdo1::cob_id(node).raw() {
             // A PDO of another length is not processed (CiA 301 would also allow an EMCY
             // 0x8210; the Schunk drives' behaviour is not documented).
