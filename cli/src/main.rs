@@ -1,6 +1,7 @@
 //! `autodidact`: starts the system, inspects it, benchmarks it.
 
 mod arm_cmd;
+mod bench_arm;
 mod bench_can;
 mod bench_ik;
 mod bench_ipc;
@@ -341,6 +342,18 @@ enum BenchCmd {
         #[arg(long, conflicts_with = "points")]
         sweep: bool,
         /// One JSON object (per size) instead of a table.
+        #[arg(long)]
+        json: bool,
+    },
+    /// Emergency stop latency of the arm process, request to the NMT stop on the bus: via
+    /// `arm/emergency_stop` and via an `emergency_stop` goal on `arm/goal`, side by side
+    /// (starts autodidact-schunk-sim and autodidact-arm on a bus of its own).
+    Estop {
+        #[command(flatten)]
+        target: Target,
+        /// Emergency stops per path.
+        #[arg(long, default_value_t = 20)]
+        samples: usize,
         #[arg(long)]
         json: bool,
     },
@@ -717,6 +730,28 @@ fn run(cli: Cli) -> Result<(), String> {
                 "{}",
                 arm_cmd::ik(&pose, seed.as_deref(), config.as_deref(), json)?
             );
+            Ok(())
+        }
+        Cmd::Bench {
+            bench:
+                BenchCmd::Estop {
+                    target,
+                    samples,
+                    json,
+                },
+        } => {
+            let dir = target.config_dir();
+            let cfg = transport::load_config(&dir.join("transport.toml"), target.prefix.as_deref())
+                .map_err(|e| e.to_string())?;
+            let report = bench_arm::bench_estop(&dir, &cfg, samples)?;
+            if json {
+                println!(
+                    "{}",
+                    serde_json::to_string_pretty(&report).map_err(|e| e.to_string())?
+                );
+            } else {
+                print!("{}", bench_arm::render(&report));
+            }
             Ok(())
         }
         Cmd::Bench {

@@ -127,7 +127,10 @@ fn a_request_gets_its_response_and_without_a_server_the_client_says_so() {
     let e = client
         .request(ArmGoal::default(), Duration::from_millis(150))
         .unwrap_err();
-    assert!(matches!(e, TransportError::NoResponse { servers: 0, .. }), "{e}");
+    assert!(
+        matches!(e, TransportError::NoResponse { servers: 0, .. }),
+        "{e}"
+    );
     assert!(e.to_string().contains("arm/goal"), "{e}");
     // A server in another thread (its own node) answering with the goal id doubled.
     let stop = std::sync::Arc::new(std::sync::atomic::AtomicBool::new(false));

@@ -8,6 +8,8 @@ use capture::pacing::Pacing;
 use capture::publisher_sink::NodeWaiter;
 use capture::replay::ReplaySource;
 use capture::sim_source::SimSource;
+
+mod arm_world;
 use capture::source::FrameSource;
 use capture::{CaptureSettings, run_capture};
 use clap::Parser;
@@ -70,6 +72,9 @@ fn run(args: Args) -> Result<(), transport::service_main::MainError> {
     let mut cfg: CaptureConfig = config::load(&config_file)?;
     cfg.replay.source = config::resolve_relative(&config_file, &cfg.replay.source);
     cfg.sim.scene = config::resolve_relative(&config_file, &cfg.sim.scene);
+    if !cfg.sim.arm_config.as_os_str().is_empty() {
+        cfg.sim.arm_config = config::resolve_relative(&config_file, &cfg.sim.arm_config);
+    }
     apply_overrides(&mut cfg, &args);
     let mut v = config::Validator::default();
     config::Validate::validate(&cfg, &mut v);
@@ -85,7 +90,7 @@ fn run(args: Args) -> Result<(), transport::service_main::MainError> {
         Pacing::Rate { .. } => Delivery::Latest,
         Pacing::AsFastAsPossible => Delivery::Lossless,
     };
-    let mut source = open_source(&cfg)?;
+    let mut source = open_source(&cfg, &transport_file, args.prefix.as_deref())?;
     let mut publisher = CloudPublisher::new(
         &transport,
         &cfg.service,
@@ -138,14 +143,33 @@ fn run(args: Args) -> Result<(), transport::service_main::MainError> {
     Ok(())
 }
 
-/// The configured backend.
-fn open_source(cfg: &CaptureConfig) -> Result<Box<dyn FrameSource>, capture::CaptureError> {
+/// The configured backend; in simulation with `[sim] arm_config`, the world follows the
+/// emulated arm.
+fn open_source(
+    cfg: &CaptureConfig,
+    transport_file: &std::path::Path,
+    prefix: Option<&str>,
+) -> Result<Box<dyn FrameSource>, transport::service_main::MainError> {
     Ok(match cfg.backend {
         Backend::Replay => Box::new(ReplaySource::open(
             &cfg.replay.source,
             cfg.replay.loop_playback,
         )?),
-        Backend::Sim => Box::new(SimSource::open(&cfg.sim.scene, cfg.sim.seed)?),
+        Backend::Sim => {
+            let mut sim = SimSource::open(&cfg.sim.scene, cfg.sim.seed)?;
+            if !cfg.sim.arm_config.as_os_str().is_empty() {
+                let kinematics = kinematics::load_kinematics_section(&cfg.sim.arm_config)?;
+                let model = kinematics::ArmModel::new(&kinematics)?;
+                let t = Transport::from_file("capture_world", transport_file, prefix)?;
+                sim.set_driver(Box::new(arm_world::ArmWorldDriver::new(
+                    t,
+                    model,
+                    &cfg.sim.arm_modules_service,
+                    &cfg.sim.schunk_faults_service,
+                )));
+            }
+            Box::new(sim)
+        }
     })
 }
 

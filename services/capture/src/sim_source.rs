@@ -17,11 +17,18 @@ use sim::world::World;
 use crate::error::CaptureError;
 use crate::source::{Frame, FrameSource, FrameTruth};
 
+/// Moves the world before each frame is rendered (the emulated arm's gripper, in the closed
+/// loop). Implemented by the capture binary, which owns the IPC.
+pub trait WorldDriver {
+    fn drive(&mut self, world: &mut World);
+}
+
 pub struct SimSource {
     scene: Scene,
     sensor: KinectSim,
     world: World,
     file: PathBuf,
+    driver: Option<Box<dyn WorldDriver>>,
 }
 
 impl SimSource {
@@ -39,7 +46,13 @@ impl SimSource {
             scene,
             sensor,
             world,
+            driver: None,
         })
+    }
+
+    /// Lets `driver` move the world before every frame.
+    pub fn set_driver(&mut self, driver: Box<dyn WorldDriver>) {
+        self.driver = Some(driver);
     }
 
     pub fn scene(&self) -> &Scene {
@@ -58,6 +71,9 @@ impl SimSource {
 
 impl FrameSource for SimSource {
     fn next_frame(&mut self) -> Result<Option<Frame>, CaptureError> {
+        if let Some(d) = &mut self.driver {
+            d.drive(&mut self.world);
+        }
         let poses: Vec<_> = self.world.objects().iter().map(|o| o.pose).collect();
         let frame = render_scene(&mut self.sensor, &self.scene, &poses);
         let held = self.world.held();

@@ -98,6 +98,15 @@ pub struct SimConfig {
     pub seed: Option<u64>,
     /// Service for the ground truth published beside each frame; empty: none.
     pub truth_service: String,
+    /// The arm config (`arm.toml`, relative to the config file) whose kinematics put the
+    /// simulated gripper where the emulated modules' joints say: the world then follows
+    /// `arm_modules_service` and the gripper grasps, carries and puts down objects. Empty: the
+    /// world's gripper is not driven (objects stay where the scene put them).
+    pub arm_config: PathBuf,
+    /// The emulated modules' positions (`autodidact-schunk-sim`).
+    pub arm_modules_service: String,
+    /// Where the jaws meet an object is sent to the emulator on this service.
+    pub schunk_faults_service: String,
 }
 
 impl Default for SimConfig {
@@ -106,6 +115,9 @@ impl Default for SimConfig {
             scene: PathBuf::new(),
             seed: None,
             truth_service: crate::services::SIM_TRUTH.to_string(),
+            arm_config: PathBuf::new(),
+            arm_modules_service: crate::services::SIM_ARM_MODULES.to_string(),
+            schunk_faults_service: crate::services::SIM_SCHUNK_FAULTS.to_string(),
         }
     }
 }

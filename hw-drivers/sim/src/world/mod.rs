@@ -103,6 +103,7 @@
 //! Meshes must be closed with outward counter-clockwise triangles (as scene objects are):
 //! the winding tells a pad outside an object from one inside.
 
+mod arm_follower;
 mod contact;
 mod from_scene;
 mod model;
@@ -114,6 +115,7 @@ use parry3d::math::Vector as GlamVec;
 use parry3d::shape::TriMesh;
 use thiserror::Error;
 
+pub use arm_follower::{ArmFollower, FollowError, FollowEvent};
 pub use contact::{CONTACT_BAND_M, Contact, Grasp, GraspFailure, PAD_SAMPLES_X, PAD_SAMPLES_Z};
 pub use from_scene::SCENE_FLOOR_Z_M;
 pub use model::{ContactParams, GripperModel, TableSurface};
