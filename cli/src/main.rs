@@ -1,6 +1,7 @@
 //! `autodidact`: starts the system, inspects it, benchmarks it.
 
 mod arm_cmd;
+mod arm_live;
 mod bench_arm;
 mod bench_can;
 mod bench_ik;
@@ -185,6 +186,24 @@ enum Cmd {
 
 #[derive(Debug, Subcommand)]
 enum ArmCmd {
+    /// Emergency stop of the running arm (`arm/emergency_stop`): every module quick-stopped
+    /// and NMT-stopped; waits for `arm/state` to confirm.
+    Estop {
+        #[command(flatten)]
+        target: Target,
+    },
+    /// Clears a fault or an emergency stop (`reset_fault` on `arm/goal`).
+    Reset {
+        #[command(flatten)]
+        target: Target,
+    },
+    /// The latest `arm/state`: step, goal, joints, gripper, TCP, fault.
+    State {
+        #[command(flatten)]
+        target: Target,
+        #[arg(long)]
+        json: bool,
+    },
     /// The TCP pose of 7 joint angles (rad); joints outside their limits are refused.
     /// `--json`: `position` [x, y, z] m, `orientation` [x, y, z, w], `rpy_rad`, `joints`.
     #[command(allow_negative_numbers = true)]
@@ -730,6 +749,24 @@ fn run(cli: Cli) -> Result<(), String> {
                 "{}",
                 arm_cmd::ik(&pose, seed.as_deref(), config.as_deref(), json)?
             );
+            Ok(())
+        }
+        Cmd::Arm {
+            arm: ArmCmd::Estop { target },
+        } => {
+            println!("{}", arm_live::estop(&target.transport("cli_arm")?)?);
+            Ok(())
+        }
+        Cmd::Arm {
+            arm: ArmCmd::Reset { target },
+        } => {
+            println!("{}", arm_live::reset(&target.transport("cli_arm")?)?);
+            Ok(())
+        }
+        Cmd::Arm {
+            arm: ArmCmd::State { target, json },
+        } => {
+            println!("{}", arm_live::state(&target.transport("cli_arm")?, json)?);
             Ok(())
         }
         Cmd::Bench {

@@ -17,7 +17,7 @@ use shared_types::StageId;
 use shared_types::clock::monotonic_ns;
 use shared_types::msg::FixedText;
 use shared_types::msg::arm::{
-    ArmCommand, ArmGoal, ArmGoalReply, ArmPhase, ArmState, EmergencyStop, Heartbeat, StepStatus,
+    ArmCommand, ArmGoal, ArmGoalReply, ArmPhase, ArmState, Heartbeat, StepStatus,
 };
 use shared_types::msg::modules::{FaultCommand, FaultKind, ModuleStates};
 use transport::{LabelSubscriber, MessagePublisher, MessageSubscriber, RequestClient, Transport};
@@ -50,6 +50,8 @@ fn write_fast_configs(dir: &std::path::Path, bus: &str) {
     arm.motion.angular_acceleration_rad_s2 = 4.0;
     arm.motion.gripper_speed_m_s = 0.08;
     arm.motion.gripper_close_speed_m_s = 0.03;
+    // The tests share the machine with others: the emulator may lag more than a drive would.
+    arm.motion.goal_time_s = 3.0;
     std::fs::write(dir.join("arm.toml"), toml::to_string(&arm).unwrap()).unwrap();
 }
 
@@ -131,7 +133,7 @@ fn the_arm_process_runs_a_sequence_and_stops_on_an_emergency_stop() {
         "schunk-sim.toml",
         "sim.log",
     );
-    let _arm = spawn_service(dir.path(), "autodidact-arm", "arm.toml", "arm.log");
+    let mut arm = spawn_service(dir.path(), "autodidact-arm", "arm.toml", "arm.log");
     let log = || {
         format!(
             "--- arm.log\n{}\n--- sim.log\n{}",
@@ -206,6 +208,19 @@ fn the_arm_process_runs_a_sequence_and_stops_on_an_emergency_stop() {
     assert_eq!(done.steps_done, 9);
     assert_eq!(done.phase(), Some(ArmPhase::Idle));
     assert!(done.trace.stamps.get(StageId::Arm).is_some());
+    let out = Command::new(bin("autodidact"))
+        .args(["arm", "state", "--json", "--config-dir"])
+        .arg(dir.path())
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(v["phase"], "idle", "{v}");
+    assert_eq!(v["goal_status"], "done", "{v}");
 
     // Emergency stop from another client mid-motion.
     let r = goals
@@ -216,13 +231,19 @@ fn the_arm_process_runs_a_sequence_and_stops_on_an_emergency_stop() {
         s.joint_velocity_rad_s.iter().any(|v| v.abs() > 0.3)
     })
     .unwrap_or_else(|| panic!("never moved\n{}", log()));
-    let mut estop = MessagePublisher::<EmergencyStop>::new(&t, "arm/emergency_stop").unwrap();
-    estop
-        .send(EmergencyStop {
-            stamp_ns: monotonic_ns(),
-            sender: FixedText::new("test").0,
-        })
+    // From a terminal: `autodidact arm estop` returns once arm/state confirms it.
+    let out = Command::new(bin("autodidact"))
+        .args(["arm", "estop", "--config-dir"])
+        .arg(dir.path())
+        .output()
         .unwrap();
+    assert!(
+        out.status.success(),
+        "{}\n{}",
+        String::from_utf8_lossy(&out.stderr),
+        log()
+    );
+    assert!(String::from_utf8_lossy(&out.stdout).contains("every module stopped"));
     let s = wait_state(&states, Duration::from_secs(5), |s| {
         s.phase() == Some(ArmPhase::EmergencyStopped)
     })
@@ -238,6 +259,67 @@ fn the_arm_process_runs_a_sequence_and_stops_on_an_emergency_stop() {
             "module {i} moved after the emergency stop"
         );
     }
+
+    // Killed mid-motion and restarted: the modules stop with the SYNCs, the new process resets
+    // them and nothing moves until it is asked to; then it moves again.
+    let r = goals
+        .request(
+            ArmGoal {
+                goal_id: 4,
+                command: ArmCommand::ResetFault as u32,
+                ..Default::default()
+            },
+            Duration::from_secs(10),
+        )
+        .unwrap();
+    assert_eq!(r.accepted, 1, "{}", r.reason.as_str());
+    let r = goals
+        .request(manipulate(5), Duration::from_secs(10))
+        .unwrap();
+    assert_eq!(r.accepted, 1, "{}", r.reason.as_str());
+    wait_state(&states, Duration::from_secs(10), |s| {
+        s.joint_velocity_rad_s.iter().any(|v| v.abs() > 0.3)
+    })
+    .unwrap_or_else(|| panic!("never moved\n{}", log()));
+    arm.kill_hard();
+    let _ = std::fs::rename(dir.path().join("arm.log"), dir.path().join("arm.1.log"));
+    let _arm = spawn_service(dir.path(), "autodidact-arm", "arm.toml", "arm.log");
+    let s = wait_state(&states, Duration::from_secs(30), |s| {
+        s.phase() == Some(ArmPhase::Disabled) && s.stamp_ns > 0 && s.goal_id == 0
+    })
+    .unwrap_or_else(|| panic!("the restarted arm did not report\n{}", log()));
+    assert_eq!(s.goal_status(), Some(StepStatus::None));
+    let first = modules.latest().unwrap().unwrap().message;
+    std::thread::sleep(Duration::from_millis(500));
+    let later = modules.latest().unwrap().unwrap().message;
+    assert_eq!(
+        first.positions[..8],
+        later.positions[..8],
+        "a module moved after the restart"
+    );
+    let r = goals
+        .request(
+            ArmGoal {
+                goal_id: 6,
+                command: ArmCommand::GoIdle as u32,
+                ..Default::default()
+            },
+            Duration::from_secs(10),
+        )
+        .unwrap();
+    assert_eq!(r.accepted, 1, "{}\n{}", r.reason.as_str(), log());
+    let s = wait_state(&states, Duration::from_secs(60), |s| {
+        s.goal_id == 6 && s.goal_status() != Some(StepStatus::Running)
+    })
+    .unwrap_or_else(|| panic!("go_idle did not end\n{}", log()));
+    assert_eq!(
+        s.goal_status(),
+        Some(StepStatus::Done),
+        "{}\n{}",
+        s.fault_text.as_str(),
+        log()
+    );
+    assert!(s.joint_position_rad.iter().all(|q| q.abs() < 0.01));
     drop(heartbeat);
     remove_prefix_leftovers(&prefix);
 }

@@ -84,6 +84,8 @@ pub struct Controller {
     holding: bool,
     /// Why the last goal failed without a fault (stop, heartbeat, a failed step).
     last_failure: Option<String>,
+    /// A quick stop is owed to the modules: sending it failed (bus-off).
+    stop_pending: bool,
     /// Something changed that `arm/state` should report now.
     changed: bool,
     trace: shared_types::msg::Trace,
@@ -108,6 +110,7 @@ impl Controller {
             steps_done: 0,
             holding: false,
             last_failure: None,
+            stop_pending: false,
             changed: true,
             trace: Default::default(),
         }
@@ -245,6 +248,7 @@ impl Controller {
                     Ok(()) => {
                         info!("faults reset; drives disabled until the next motion goal");
                         self.fault = None;
+                        self.stop_pending = false;
                         self.setpoint = None;
                         self.set_phase(ArmPhase::Disabled);
                         self.changed = true;
@@ -394,7 +398,8 @@ impl Controller {
     fn raise_fault(&mut self, drives: &mut dyn Drives, fault: DriveFault) {
         error!("fault: {fault}; every module quick-stopped");
         if let Err(e) = drives.emergency_stop() {
-            error!("quick stop after the fault failed too: {e}");
+            error!("quick stop after the fault failed too: {e}; retrying every period");
+            self.stop_pending = true;
         }
         self.setpoint = None;
         let why = fault.to_string();
@@ -408,7 +413,8 @@ impl Controller {
     pub fn emergency_stop(&mut self, drives: &mut dyn Drives, why: &str) {
         error!("emergency stop: {why}");
         if let Err(e) = drives.emergency_stop() {
-            error!("emergency stop frames: {e}");
+            error!("emergency stop frames: {e}; retrying every period");
+            self.stop_pending = true;
         }
         self.mark_emergency_stopped(why);
     }
@@ -442,6 +448,11 @@ impl Controller {
 
     /// One SYNC period: compute the set-points, exchange them with the modules, advance.
     pub fn tick(&mut self, drives: &mut dyn Drives, now: Instant) {
+        // A quick stop that could not be sent (bus-off) goes out as soon as the bus takes it.
+        if self.stop_pending && drives.emergency_stop().is_ok() {
+            info!("the pending quick stop reached the bus");
+            self.stop_pending = false;
+        }
         for f in drives.faults() {
             if self.fault.is_none() && self.phase != ArmPhase::EmergencyStopped {
                 self.raise_fault(drives, f);

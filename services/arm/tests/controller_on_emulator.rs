@@ -41,6 +41,9 @@ fn fast_config() -> ArmConfig {
     c.motion.gripper_speed_m_s = 0.08;
     c.motion.gripper_close_speed_m_s = 0.03;
     c.bus.boot_timeout_ms = 3000;
+    // The emulator may run in the software-emulated vcan VM, on a loaded machine: its axes can
+    // lag the set-points by more than a real drive's.
+    c.motion.goal_time_s = 3.0;
     c
 }
 
@@ -421,13 +424,15 @@ fn a_drive_fault_mid_sequence_ends_it_with_the_fault_and_no_further_motion() {
         Instant::now(),
     );
     assert_eq!(reply.accepted, 1, "{}", reply.reason.as_str());
-    assert!(run(
-        &mut c,
-        &mut drives,
-        Duration::from_secs(30),
-        true,
-        |c| c.phase() == ArmPhase::Lift
-    ));
+    let lifting = run(&mut c, &mut drives, Duration::from_secs(30), true, |c| {
+        c.phase() == ArmPhase::Lift
+    });
+    assert!(
+        lifting,
+        "never lifted: {:?}, {}",
+        c.phase(),
+        c.state().fault_text.as_str()
+    );
     // Over-temperature (EMCY 0x4310) on arm_4 while lifting.
     rig.send(EmuCommand::Fault(6, 0x4310));
     assert!(run(
@@ -560,4 +565,82 @@ fn unsafe_goals_are_refused_before_anything_is_sent() {
     );
     assert!(!drives.enabled(), "a refusal enabled the drives");
     assert_eq!(c.phase(), ArmPhase::Disabled);
+}
+
+#[test]
+fn bus_off_mid_motion_is_a_fault_that_stops_the_motion() {
+    let rig = Rig::new("arm_bus_off");
+    let TestBus::Memory(memory) = &rig.bus else {
+        eprintln!("bus-off is injected on the in-process bus only; skipped on vcan");
+        return;
+    };
+    let bus = rig.bus.endpoint();
+    let (mut drives, mut c) = start(bus.as_ref(), true);
+    let reply = c.handle_goal(
+        &goal(
+            1,
+            ArmCommand::Manipulate,
+            top_down(0.45, -0.2, 0.56, 0.0),
+            1.0,
+        ),
+        &mut drives,
+        Instant::now(),
+    );
+    assert_eq!(reply.accepted, 1, "{}", reply.reason.as_str());
+    assert!(run(
+        &mut c,
+        &mut drives,
+        Duration::from_secs(5),
+        true,
+        |c| {
+            c.feedback()
+                .is_some_and(|f| f.joint_velocity.iter().any(|v| v.abs() > 0.3))
+        }
+    ));
+    memory.inject_error(schunk::bus::ControllerError::BusOff);
+    assert!(run(
+        &mut c,
+        &mut drives,
+        Duration::from_secs(2),
+        true,
+        |c| c.phase() == ArmPhase::Fault
+    ));
+    let s = c.state();
+    assert_eq!(s.goal_status, StepStatus::Failed as u8);
+    assert!(
+        s.fault_text.as_str().to_lowercase().contains("bus"),
+        "{}",
+        s.fault_text.as_str()
+    );
+    // The quick stop could not go out during the bus-off; once the bus is back it does, and
+    // every module is NMT-stopped and still.
+    memory.restart();
+    run(
+        &mut c,
+        &mut drives,
+        Duration::from_millis(200),
+        true,
+        |_| false,
+    );
+    std::thread::sleep(Duration::from_millis(50));
+    let a = rig.positions();
+    run(
+        &mut c,
+        &mut drives,
+        Duration::from_millis(300),
+        true,
+        |_| false,
+    );
+    let b = rig.positions();
+    for i in 0..8 {
+        assert!(
+            (a[i] - b[i]).abs() < 1e-6,
+            "module {i} moved after the bus-off"
+        );
+    }
+    let states = rig.states();
+    assert!(
+        states.iter().all(|s| s.starts_with("stopped")),
+        "{states:?}"
+    );
 }
