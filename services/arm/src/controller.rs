@@ -281,10 +281,12 @@ impl Controller {
                 let Some(fb) = self.feedback else {
                     return refuse("no position feedback from the modules yet".into());
                 };
+                let planning = Instant::now();
                 let plan = match self.plan(goal, &fb.joints) {
                     Ok(p) => p,
                     Err(e) => return refuse(e.to_string()),
                 };
+                let plan_ms = planning.elapsed().as_secs_f64() * 1e3;
                 if !drives.enabled() {
                     if let Err(e) = drives.enable() {
                         let why = format!("enabling the drives failed: {e}");
@@ -307,6 +309,7 @@ impl Controller {
                     command = command.name(),
                     steps = plan.steps.len(),
                     planned_s = format!("{:.1}", plan.duration_s()),
+                    plan_ms = format!("{plan_ms:.1}"),
                     "goal accepted"
                 );
                 self.goal_id = goal.goal_id;
