@@ -4,5 +4,6 @@
 //! grasp and arm, turns what it sees into [`machine::Event`]s and carries out the
 //! [`machine::Action`]s.
 
+pub mod config;
 pub mod machine;
 pub mod view_store;

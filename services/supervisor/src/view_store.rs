@@ -310,11 +310,12 @@ impl Session {
         for (name, cloud) in [(&entry.full, clouds.full), (&entry.low, clouds.low)] {
             let path = self.dir.join(name);
             write_atomically(&path, |w| {
-                cloud_io::pcd::write_to(w, cloud, Encoding::BinaryCompressed)
-                    .map_err(|e| StoreError::Cloud {
+                cloud_io::pcd::write_to(w, cloud, Encoding::BinaryCompressed).map_err(|e| {
+                    StoreError::Cloud {
                         reason: e.to_string(),
                         path: path.clone(),
-                    })
+                    }
+                })
             })?;
         }
         self.manifest.views.push(entry);
