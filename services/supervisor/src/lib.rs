@@ -6,4 +6,5 @@
 
 pub mod config;
 pub mod machine;
+pub mod observer;
 pub mod view_store;

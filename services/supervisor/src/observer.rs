@@ -1,0 +1,333 @@
+//! What the supervisor sees, turned into [`Event`]s for the [`Machine`]: the latest tracked
+//! frame, grasp and arm state, each with the time it was taken, judged against what the
+//! current state waits for. Pure functions of their inputs (no clock, no IPC), so the
+//! freshness rules are unit-tested.
+//!
+//! Freshness is the heart of it: a view or a grasp counts only if its frame was *captured*
+//! after the moment the state started waiting (the arm reached home, the previous view was
+//! stored), because a frame taken while the arm was still in the camera's view (fig. 3.6), or
+//! before the object was turned, would be the wrong view.
+
+use shared_types::msg::arm::{ArmPhase, ArmState, StepStatus};
+use shared_types::msg::grasp::GraspVerdict;
+use shared_types::msg::tracked::TrackStatus;
+
+use crate::machine::{Event, Machine, State};
+
+/// The latest tracked frame's summary.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct TrackedSeen {
+    pub capture_stamp_ns: u64,
+    pub status: TrackStatus,
+    pub track_id: u32,
+    pub full_points: u32,
+}
+
+/// The latest grasp answer.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct GraspSeen {
+    /// Capture stamp of the frame the grasp was computed from.
+    pub capture_stamp_ns: u64,
+    pub verdict: GraspVerdict,
+    pub track_id: u32,
+}
+
+/// What the observer remembers between calls.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct Observer {
+    /// Frames (capture stamps) before this do not count for the current wait.
+    pub fresh_after_ns: u64,
+    /// When the current wait started (monotonic ns), for its timeout.
+    pub waiting_since_ns: u64,
+    /// The goal the arm is running for us.
+    pub goal_id: Option<u64>,
+    /// Not-graspable answers from fresh frames in a row.
+    pub refusals: u32,
+    /// The track of the timeline (0 until locked).
+    pub track_id: u32,
+    /// Capture stamp of the last grasp answer counted (each frame counts once).
+    last_grasp_ns: u64,
+}
+
+/// Limits of the waits.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Limits {
+    /// Not-graspable answers from fresh frames before [`Event::NoGrasp`].
+    pub refusals: u32,
+    pub grasp_ns: u64,
+    pub retrack_ns: u64,
+    pub arm_goal_ns: u64,
+    pub reconstruct_ns: u64,
+}
+
+impl Observer {
+    /// A new wait starts now: only frames captured after `now_ns` count.
+    pub fn restart_wait(&mut self, now_ns: u64) {
+        self.fresh_after_ns = now_ns;
+        self.waiting_since_ns = now_ns;
+        self.refusals = 0;
+    }
+
+    fn timed_out(&self, now_ns: u64, limit_ns: u64) -> bool {
+        now_ns.saturating_sub(self.waiting_since_ns) > limit_ns
+    }
+
+    /// The event the observations give for `machine`'s state, if any.
+    pub fn event(
+        &mut self,
+        machine: &Machine,
+        tracked: Option<&TrackedSeen>,
+        grasp: Option<&GraspSeen>,
+        arm: Option<&ArmState>,
+        now_ns: u64,
+        limits: &Limits,
+    ) -> Option<Event> {
+        // An arm fault matters in every state.
+        if let Some(a) = arm
+            && a.is_faulted()
+            && machine.state() != State::ArmFault
+        {
+            return Some(Event::ArmFault);
+        }
+        match machine.state() {
+            State::WaitObject | State::AwaitGrasp => {
+                let track_ok = |t: u32| self.track_id == 0 || t == self.track_id;
+                if let Some(g) = grasp
+                    && g.capture_stamp_ns > self.fresh_after_ns
+                    && g.capture_stamp_ns > self.last_grasp_ns
+                    && track_ok(g.track_id)
+                {
+                    self.last_grasp_ns = g.capture_stamp_ns;
+                    if g.verdict == GraspVerdict::Valid {
+                        self.track_id = g.track_id;
+                        return Some(Event::GraspReady);
+                    }
+                    self.refusals += 1;
+                    if self.refusals >= limits.refusals {
+                        return Some(Event::NoGrasp);
+                    }
+                }
+                if machine.state() == State::AwaitGrasp {
+                    let lost = tracked.is_some_and(|t| {
+                        t.capture_stamp_ns > self.fresh_after_ns
+                            && t.status != TrackStatus::Tracking
+                    });
+                    if lost && self.timed_out(now_ns, limits.retrack_ns) {
+                        return Some(Event::ObjectLost);
+                    }
+                    if self.timed_out(now_ns, limits.grasp_ns) {
+                        return Some(Event::Timeout);
+                    }
+                }
+                None
+            }
+            State::FirstManipulation | State::Manipulating => {
+                if let Some(a) = arm
+                    && Some(a.goal_id) == self.goal_id
+                {
+                    // Jaws closed without holding while carrying: the grasp did not hold.
+                    let carrying = matches!(
+                        a.phase(),
+                        Some(ArmPhase::Lift | ArmPhase::Rotate | ArmPhase::Lower)
+                    );
+                    if carrying && a.holding_object == 0 {
+                        return Some(Event::GraspSlipped);
+                    }
+                    match a.goal_status() {
+                        Some(StepStatus::Done) => return Some(Event::ArmDone),
+                        Some(StepStatus::Failed) => {
+                            let text = a.fault_text.as_str();
+                            return Some(if text.contains("nothing grasped") {
+                                Event::GraspSlipped
+                            } else {
+                                Event::ArmFailed
+                            });
+                        }
+                        _ => {}
+                    }
+                }
+                self.timed_out(now_ns, limits.arm_goal_ns)
+                    .then_some(Event::Timeout)
+            }
+            State::AwaitView => {
+                if let Some(t) = tracked
+                    && t.capture_stamp_ns > self.fresh_after_ns
+                {
+                    if t.status == TrackStatus::Tracking && t.full_points > 0 {
+                        return Some(Event::FreshView);
+                    }
+                    if self.timed_out(now_ns, limits.retrack_ns) {
+                        return Some(Event::ObjectLost);
+                    }
+                }
+                self.timed_out(now_ns, limits.retrack_ns)
+                    .then_some(Event::Timeout)
+            }
+            State::Reconstructing => self
+                .timed_out(now_ns, limits.reconstruct_ns)
+                .then_some(Event::Timeout),
+            State::ArmFault => arm.filter(|a| !a.is_faulted()).map(|_| Event::ArmRecovered),
+            // The store answers synchronously (ViewStored / StoreFailed).
+            State::StoringView => None,
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use shared_types::msg::FixedText;
+
+    const S: u64 = 1_000_000_000;
+
+    fn limits() -> Limits {
+        Limits {
+            refusals: 3,
+            grasp_ns: 20 * S,
+            retrack_ns: 10 * S,
+            arm_goal_ns: 180 * S,
+            reconstruct_ns: 120 * S,
+        }
+    }
+
+    fn grasp(at: u64, verdict: GraspVerdict) -> GraspSeen {
+        GraspSeen {
+            capture_stamp_ns: at,
+            verdict,
+            track_id: 4,
+        }
+    }
+
+    fn tracked(at: u64, status: TrackStatus) -> TrackedSeen {
+        TrackedSeen {
+            capture_stamp_ns: at,
+            status,
+            track_id: 4,
+            full_points: 900,
+        }
+    }
+
+    fn arm(goal: u64, phase: ArmPhase, status: StepStatus, holding: bool) -> ArmState {
+        ArmState {
+            goal_id: goal,
+            phase: phase as u32,
+            goal_status: status as u8,
+            holding_object: u8::from(holding),
+            ..Default::default()
+        }
+    }
+
+    #[test]
+    fn only_grasps_and_views_from_fresh_frames_count() {
+        let m = Machine::new(8, 2);
+        let mut o = Observer::default();
+        o.restart_wait(100 * S);
+        let old = grasp(99 * S, GraspVerdict::Valid);
+        assert_eq!(
+            o.event(&m, None, Some(&old), None, 101 * S, &limits()),
+            None
+        );
+        let new = grasp(101 * S, GraspVerdict::Valid);
+        assert_eq!(
+            o.event(&m, None, Some(&new), None, 102 * S, &limits()),
+            Some(Event::GraspReady)
+        );
+        assert_eq!(o.track_id, 4);
+        // A view: a frame captured after the arm was home.
+        let m = Machine::resumed(8, 2, 0);
+        let mut m2 = m.clone();
+        for e in [Event::GraspReady, Event::ArmDone] {
+            m2.handle(e).unwrap();
+        }
+        assert_eq!(m2.state(), State::AwaitView);
+        o.restart_wait(200 * S);
+        let before = tracked(199 * S, TrackStatus::Tracking);
+        assert_eq!(
+            o.event(&m2, Some(&before), None, None, 201 * S, &limits()),
+            None
+        );
+        let after = tracked(201 * S, TrackStatus::Tracking);
+        assert_eq!(
+            o.event(&m2, Some(&after), None, None, 202 * S, &limits()),
+            Some(Event::FreshView)
+        );
+    }
+
+    #[test]
+    fn refusals_from_distinct_fresh_frames_make_no_grasp() {
+        let m = Machine::new(8, 2);
+        let mut o = Observer::default();
+        o.restart_wait(0);
+        let mut events = vec![];
+        for k in 1..=3 {
+            let g = grasp(k * S, GraspVerdict::Collision);
+            // The same answer seen twice counts once.
+            events.push(o.event(&m, None, Some(&g), None, k * S, &limits()));
+            events.push(o.event(&m, None, Some(&g), None, k * S, &limits()));
+        }
+        assert_eq!(events.iter().filter(|e| e.is_some()).count(), 1);
+        assert_eq!(events[4], Some(Event::NoGrasp));
+    }
+
+    #[test]
+    fn the_arm_decides_the_manipulation_states() {
+        let mut m = Machine::new(8, 2);
+        m.handle(Event::GraspReady).unwrap();
+        let mut o = Observer {
+            goal_id: Some(7),
+            ..Default::default()
+        };
+        let l = limits();
+        let other = arm(6, ArmPhase::Idle, StepStatus::Done, false);
+        assert_eq!(o.event(&m, None, None, Some(&other), S, &l), None);
+        let slipped = arm(7, ArmPhase::Lift, StepStatus::Running, false);
+        assert_eq!(
+            o.event(&m, None, None, Some(&slipped), S, &l),
+            Some(Event::GraspSlipped)
+        );
+        let done = arm(7, ArmPhase::Idle, StepStatus::Done, false);
+        assert_eq!(
+            o.event(&m, None, None, Some(&done), S, &l),
+            Some(Event::ArmDone)
+        );
+        let mut failed = arm(7, ArmPhase::Stopped, StepStatus::Failed, false);
+        failed.fault_text = FixedText::new("close: nothing grasped: the jaws closed to 0.4 mm").0;
+        assert_eq!(
+            o.event(&m, None, None, Some(&failed), S, &l),
+            Some(Event::GraspSlipped)
+        );
+        let mut fault = arm(7, ArmPhase::Fault, StepStatus::Failed, false);
+        fault.fault_code = 0x4310;
+        assert_eq!(
+            o.event(&m, None, None, Some(&fault), S, &l),
+            Some(Event::ArmFault)
+        );
+        assert_eq!(
+            o.event(&m, None, None, None, 181 * S, &l),
+            Some(Event::Timeout)
+        );
+    }
+
+    #[test]
+    fn a_lost_object_and_silence_time_out() {
+        let mut m = Machine::new(8, 2);
+        for e in [Event::GraspReady, Event::ArmDone] {
+            m.handle(e).unwrap();
+        }
+        let mut o = Observer::default();
+        o.restart_wait(10 * S);
+        let lost = tracked(11 * S, TrackStatus::Lost);
+        assert_eq!(
+            o.event(&m, Some(&lost), None, None, 15 * S, &limits()),
+            None
+        );
+        assert_eq!(
+            o.event(&m, Some(&lost), None, None, 21 * S, &limits()),
+            Some(Event::ObjectLost)
+        );
+        assert_eq!(
+            o.event(&m, None, None, None, 21 * S, &limits()),
+            Some(Event::Timeout)
+        );
+    }
+}
