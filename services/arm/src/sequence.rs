@@ -168,7 +168,8 @@ impl Planner<'_> {
         } else {
             opening_m + seq.opening_margin_m
         };
-        if opening_m > seq.max_opening_m {
+        // The goal's width travels as f32: 0.068 arrives as 0.06800000369.
+        if opening_m > seq.max_opening_m + 1e-6 {
             return Err(Refusal::InvalidGoal(format!(
                 "the grasp needs the jaws {:.1} mm apart; the gripper opens {:.1} mm at most",
                 opening_m * 1e3,
@@ -177,7 +178,7 @@ impl Planner<'_> {
         }
         let opening = opening.min(seq.max_opening_m);
         if let Some(a) = rotation_rad
-            && !(a.is_finite() && a.abs() <= std::f64::consts::PI + 1e-9)
+            && !(a.is_finite() && a.abs() <= std::f64::consts::PI + 1e-6)
         {
             return Err(Refusal::InvalidGoal(format!(
                 "rotation_rad is {a}; 2π/n must be within ±π (n ≥ 2)"
@@ -353,6 +354,14 @@ mod tests {
             .manipulation(&[0.0; 7], &top_down(1.1, 0.4, 0.6, 0.0), None, 0.05)
             .unwrap_err();
         assert!(matches!(e, Refusal::Unreachable { .. }), "{e}");
+        // Values that travel as f32 (the goal message): the PG70's full 68 mm and n = 2.
+        let edge = p.manipulation(
+            &[0.0; 7],
+            &top_down(0.45, -0.2, 0.56, 0.3),
+            Some(f64::from(std::f32::consts::PI)),
+            f64::from(0.068_f32),
+        );
+        assert!(edge.is_ok(), "{edge:?}");
         // Too wide.
         let e = p
             .manipulation(&[0.0; 7], &top_down(0.45, -0.2, 0.56, 0.0), None, 0.09)
