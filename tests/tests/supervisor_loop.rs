@@ -1,8 +1,8 @@
 //! The autonomous loop without reconstruction: the simulated Kinect, perception, grasp, the
 //! arm on the emulated modules and the supervisor, as processes. The supervisor finds the
-//! block of `table_arm.toml`, runs the first manipulation, stores view 1, turns the block by
-//! 2π/n, stores view 2: the session folder holds both views, written durably, with the
-//! manifest complete.
+//! block of `table_arm.toml`, runs the first manipulation, stores view 1 — and is killed; the
+//! restarted supervisor resumes the session: turns the block by 2π/3, stores view 2, turns it
+//! again, stores view 3. The session folder holds the three views with the manifest complete.
 
 use std::time::{Duration, Instant};
 
@@ -64,7 +64,7 @@ fn the_supervisor_turns_the_block_and_stores_its_views() {
     std::fs::write(
         dir.path().join("supervisor.toml"),
         format!(
-            "views = 2\nlibrary = {:?}\n[timeouts]\ngrasp_s = 30.0\nretrack_s = 20.0\narm_goal_s = 60.0\nreconstruct_s = 5.0\n",
+            "views = 3\nlibrary = {:?}\n[timeouts]\ngrasp_s = 30.0\nretrack_s = 20.0\narm_goal_s = 60.0\nreconstruct_s = 5.0\n",
             library.display().to_string()
         ),
     )
@@ -84,7 +84,7 @@ fn the_supervisor_turns_the_block_and_stores_its_views() {
         "perception.log",
     );
     let _grasp = spawn_service(dir.path(), "autodidact-grasp", "grasp.toml", "grasp.log");
-    let _supervisor = spawn_service(
+    let mut supervisor = spawn_service(
         dir.path(),
         "autodidact-supervisor",
         "supervisor.toml",
@@ -105,6 +105,24 @@ fn the_supervisor_turns_the_block_and_stores_its_views() {
             + "\n--- capture.log\n"
             + &capture_log(dir.path())
     };
+    // Killed once view 1 is on disk; the new process resumes the session.
+    let end = Instant::now() + Duration::from_secs(120);
+    while manifest(&library).is_none_or(|v| v["views"].as_array().is_none_or(|a| a.is_empty())) {
+        assert!(Instant::now() < end, "no first view\n{}", log());
+        std::thread::sleep(Duration::from_millis(200));
+    }
+    supervisor.kill_hard();
+    let first = manifest(&library).unwrap();
+    let _ = std::fs::rename(
+        dir.path().join("supervisor.log"),
+        dir.path().join("supervisor.1.log"),
+    );
+    let _supervisor = spawn_service(
+        dir.path(),
+        "autodidact-supervisor",
+        "supervisor.toml",
+        "supervisor.log",
+    );
     let end = Instant::now() + Duration::from_secs(180);
     let mut m = None;
     while Instant::now() < end {
@@ -119,9 +137,25 @@ fn the_supervisor_turns_the_block_and_stores_its_views() {
     let m = m.unwrap_or_else(|| panic!("no complete session\n{}", log()));
     assert_eq!(m["state"], "complete", "{m}\n{}", log());
     let views = m["views"].as_array().unwrap();
-    assert_eq!(views.len(), 2, "{m}");
-    let angle = views[1]["nominal_angle_rad"].as_f64().unwrap();
-    assert!((angle - std::f64::consts::PI).abs() < 1e-9, "{m}");
+    assert_eq!(views.len(), 3, "{m}");
+    assert_eq!(
+        m["session"], first["session"],
+        "a new session instead of the resumed one"
+    );
+    assert!(
+        std::fs::read_to_string(dir.path().join("supervisor.log"))
+            .unwrap_or_default()
+            .contains("resuming"),
+        "{}",
+        log()
+    );
+    for (k, v) in views.iter().enumerate() {
+        let angle = v["nominal_angle_rad"].as_f64().unwrap();
+        assert!(
+            (angle - k as f64 * std::f64::consts::TAU / 3.0).abs() < 1e-9,
+            "{m}"
+        );
+    }
     // Both views were taken after the arm was home: the block stands where it stood.
     let c0: Vec<f64> = views[0]["centroid_m"]
         .as_array()

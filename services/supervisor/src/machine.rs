@@ -485,6 +485,16 @@ impl Machine {
         m
     }
 
+    /// A machine resumed while the arm turns the object for view `views_stored + 1` (the
+    /// goal recorded in the session before it was sent): it waits for that goal.
+    pub fn resumed_manipulating(views_total: u32, max_retries: u32, views_stored: u32) -> Self {
+        let mut m = Self::resumed(views_total, max_retries, views_stored);
+        if m.state == State::AwaitGrasp {
+            m.state = State::Manipulating;
+        }
+        m
+    }
+
     pub fn state(&self) -> State {
         self.state
     }

@@ -21,7 +21,9 @@ use shared_types::services::{
 use supervisor::config::SupervisorConfig;
 use supervisor::machine::{Action, Event, Machine, State};
 use supervisor::observer::{GraspSeen, Limits, Observer, TrackedSeen};
-use supervisor::view_store::{ArmSnapshot, Session, SessionState, ViewClouds, ViewEntry};
+use supervisor::view_store::{
+    ArmSnapshot, PendingGoal, Session, SessionState, ViewClouds, ViewEntry,
+};
 use tracing::{error, info, warn};
 use transport::service_main::MainError;
 use transport::{CloudSubscriber, MessagePublisher, MessageSubscriber, RequestClient, Transport};
@@ -87,6 +89,18 @@ struct Wiring {
 impl Wiring {
     fn send_goal(&mut self, command: ArmCommand, grasp: Option<&GraspResult>) -> bool {
         self.next_goal += 1;
+        // Write-ahead: a restarted supervisor must know the arm may be turning the object.
+        if command == ArmCommand::Manipulate
+            && let Some(session) = &mut self.session
+            && let Err(e) = session.set_pending_goal(Some(PendingGoal {
+                goal_id: self.next_goal,
+                command: command.name().into(),
+            }))
+        {
+            self.last_error = e.to_string();
+            error!("{}", self.last_error);
+            return false;
+        }
         let mut goal = ArmGoal {
             goal_id: self.next_goal,
             command: command as u32,
@@ -235,12 +249,22 @@ fn run(args: Args) -> Result<(), MainError> {
 
     let mut machine = Machine::new(cfg.views, cfg.max_retries);
     let mut session = None;
+    let mut resumed_goal = None;
     if cfg.resume {
         match Session::find_resumable(&cfg.library) {
             Ok(Some(s)) => {
-                info!(session = %s.dir().display(), views = s.views_stored(), "resuming");
-                machine =
-                    Machine::resumed(s.manifest().views_total, cfg.max_retries, s.views_stored());
+                let (n, stored) = (s.manifest().views_total, s.views_stored());
+                resumed_goal = s.manifest().pending_goal.clone();
+                info!(
+                    session = %s.dir().display(),
+                    views = stored,
+                    pending_goal = ?resumed_goal,
+                    "resuming"
+                );
+                machine = match &resumed_goal {
+                    Some(_) => Machine::resumed_manipulating(n, cfg.max_retries, stored),
+                    None => Machine::resumed(n, cfg.max_retries, stored),
+                };
                 session = Some(s);
             }
             Ok(None) => {}
@@ -269,9 +293,14 @@ fn run(args: Args) -> Result<(), MainError> {
         pending: Vec::new(),
     };
     w.observer.restart_wait(monotonic_ns());
-    if w.machine.state() != State::WaitObject {
-        // Resumed: the arm may be anywhere; home first.
-        w.send_goal(ArmCommand::GoIdle, None);
+    match (&resumed_goal, w.machine.state()) {
+        // Resumed while the arm turned the object: wait for that goal.
+        (Some(g), State::Manipulating) => w.observer.goal_id = Some(g.goal_id),
+        // Resumed between views: the arm may be anywhere; home first.
+        (_, s) if s != State::WaitObject => {
+            w.send_goal(ArmCommand::GoIdle, None);
+        }
+        _ => {}
     }
     let mut latest: Option<Latest> = None;
     let mut grasp: Option<GraspResult> = None;

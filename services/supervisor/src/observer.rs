@@ -14,6 +14,9 @@ use shared_types::msg::tracked::TrackStatus;
 
 use crate::machine::{Event, Machine, State};
 
+/// How long a new goal may take to appear in `arm/state` (ns).
+const GOAL_GRACE_NS: u64 = 2_000_000_000;
+
 /// The latest tracked frame's summary.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct TrackedSeen {
@@ -122,6 +125,16 @@ impl Observer {
                 None
             }
             State::FirstManipulation | State::Manipulating => {
+                // The arm runs another goal or none (it restarted, or a goal this process
+                // resumed waiting for is unknown to it): after a grace period for the first
+                // state message of a new goal, that goal has failed.
+                if let Some(a) = arm
+                    && Some(a.goal_id) != self.goal_id
+                    && a.goal_status() != Some(StepStatus::Running)
+                    && self.timed_out(now_ns, GOAL_GRACE_NS)
+                {
+                    return Some(Event::ArmFailed);
+                }
                 if let Some(a) = arm
                     && Some(a.goal_id) == self.goal_id
                 {
@@ -280,6 +293,11 @@ mod tests {
         let l = limits();
         let other = arm(6, ArmPhase::Idle, StepStatus::Done, false);
         assert_eq!(o.event(&m, None, None, Some(&other), S, &l), None);
+        // Still another goal after the grace period: ours is not running anywhere.
+        assert_eq!(
+            o.event(&m, None, None, Some(&other), 3 * S, &l),
+            Some(Event::ArmFailed)
+        );
         let slipped = arm(7, ArmPhase::Lift, StepStatus::Running, false);
         assert_eq!(
             o.event(&m, None, None, Some(&slipped), S, &l),

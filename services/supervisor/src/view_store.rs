@@ -127,6 +127,18 @@ pub struct Manifest {
     /// The model folder once reconstructed.
     #[serde(default)]
     pub model: String,
+    /// The arm goal in flight (written before it is sent, cleared when the next view is
+    /// stored): a supervisor restarted meanwhile waits for it instead of turning the object
+    /// twice.
+    #[serde(default)]
+    pub pending_goal: Option<PendingGoal>,
+}
+
+/// An arm goal sent for this session.
+#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
+pub struct PendingGoal {
+    pub goal_id: u64,
+    pub command: String,
 }
 
 /// The clouds of one view.
@@ -196,6 +208,7 @@ impl Session {
                 views: Vec::new(),
                 reason: String::new(),
                 model: String::new(),
+                pending_goal: None,
             },
         };
         s.write_manifest()?;
@@ -319,15 +332,27 @@ impl Session {
             })?;
         }
         self.manifest.views.push(entry);
+        let pending = self.manifest.pending_goal.take();
         if self.views_stored() >= self.manifest.views_total {
             self.manifest.state = SessionState::Complete;
         }
         if let Err(e) = self.write_manifest() {
             self.manifest.views.pop();
             self.manifest.state = SessionState::Collecting;
+            self.manifest.pending_goal = pending;
             return Err(e);
         }
         Ok(self.manifest.views.last().expect("just pushed"))
+    }
+
+    /// Records (or clears) the arm goal in flight, durably, before it is sent.
+    pub fn set_pending_goal(&mut self, goal: Option<PendingGoal>) -> Result<(), StoreError> {
+        let old = std::mem::replace(&mut self.manifest.pending_goal, goal);
+        if let Err(e) = self.write_manifest() {
+            self.manifest.pending_goal = old;
+            return Err(e);
+        }
+        Ok(())
     }
 
     /// Marks the session reconstructed (`model`: the model folder) or abandoned (`reason`).
@@ -404,6 +429,11 @@ mod tests {
             )
             .unwrap();
         }
+        s.set_pending_goal(Some(PendingGoal {
+            goal_id: 42,
+            command: "manipulate".into(),
+        }))
+        .unwrap();
         // A crash between the PCDs and the manifest of view 3: stray PCDs, no entry.
         fs::write(s.dir().join("view_03_full.pcd.tmp"), b"half a file").unwrap();
         drop(s);
@@ -412,6 +442,10 @@ mod tests {
             .expect("a session to resume");
         assert_eq!(s.views_stored(), 2);
         assert_eq!(s.manifest().track_id, 7);
+        assert_eq!(
+            s.manifest().pending_goal.as_ref().map(|g| g.goal_id),
+            Some(42)
+        );
         let back = cloud_io::read_cloud(&s.dir().join("view_02_full.pcd")).unwrap();
         assert!(back.bits_eq(&full));
         // Out of order is refused; the next one goes in.
