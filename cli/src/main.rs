@@ -6,12 +6,15 @@ mod bench_arm;
 mod bench_can;
 mod bench_ik;
 mod bench_ipc;
+mod bench_mesh;
 mod bench_perception;
 mod can_cmd;
+mod eval_mesh_cmd;
 mod grasp_cmd;
 mod grasp_eval;
 mod inspect;
 mod latency_stats;
+mod mesh_cmd;
 mod run_system;
 mod segment_cmd;
 mod sim_cmd;
@@ -162,6 +165,44 @@ enum Cmd {
         #[arg(long)]
         json: bool,
     },
+    /// A watertight mesh (PLY) from a registered object cloud (PCD or PLY points; metres,
+    /// z up: the unseen bottom is closed flat at the lowest seen height).
+    Mesh {
+        input: PathBuf,
+        #[arg(long)]
+        out: PathBuf,
+        /// A TOML file whose [mesh] table configures the assembly (default: built-in defaults).
+        #[arg(long)]
+        config: Option<PathBuf>,
+        /// Grid spacing (mm), overriding mesh.voxel_m.
+        #[arg(long)]
+        voxel_mm: Option<f32>,
+        /// Most triangles, overriding mesh.max_triangles.
+        #[arg(long)]
+        max_triangles: Option<usize>,
+        /// Do not close the bottom (the cloud was seen from all sides).
+        #[arg(long)]
+        open_bottom: bool,
+        /// ASCII PLY instead of binary.
+        #[arg(long)]
+        ascii: bool,
+        #[arg(long)]
+        json: bool,
+    },
+    /// Chamfer distance (mm) and F-score at 5 and 10 mm of a mesh against the truth (PLY or
+    /// OBJ, metres), both surfaces sampled uniformly by area.
+    EvalMesh {
+        mesh: PathBuf,
+        #[arg(long)]
+        truth: PathBuf,
+        /// Samples per surface.
+        #[arg(long, default_value_t = 100_000)]
+        samples: usize,
+        #[arg(long, default_value_t = 1)]
+        seed: u64,
+        #[arg(long)]
+        json: bool,
+    },
     /// The simulator offline: render a frame, write the ground truth.
     Sim {
         #[command(subcommand)]
@@ -291,6 +332,21 @@ enum SimCmd {
 
 #[derive(Debug, Subcommand)]
 enum BenchCmd {
+    /// Mesh assembly time for the merged cloud of 8 views of a 15 cm object, per stage.
+    Mesh {
+        #[arg(long, default_value_t = 50_000)]
+        points: usize,
+        #[arg(long, default_value_t = 5)]
+        repeat: usize,
+        /// Object mesh (.obj, .ply; metres, z up; default: a 15 cm cylinder).
+        #[arg(long)]
+        object: Option<PathBuf>,
+        /// A TOML file whose [mesh] table configures the assembly.
+        #[arg(long)]
+        config: Option<PathBuf>,
+        #[arg(long)]
+        json: bool,
+    },
     /// The perception chain per stage on a recorded 640×480 frame, beside PCL's tools.
     Perception {
         /// Input (default: the shared data's table_scene_mug_stereo_textured.pcd).
@@ -548,6 +604,60 @@ fn run(cli: Cli) -> Result<(), String> {
                 "{}",
                 grasp_cmd::grasp(&input, config.as_deref(), method.as_deref(), json)?
             );
+            Ok(())
+        }
+        Cmd::Mesh {
+            input,
+            out,
+            config,
+            voxel_mm,
+            max_triangles,
+            open_bottom,
+            ascii,
+            json,
+        } => {
+            let overrides = mesh_cmd::Overrides {
+                voxel_mm,
+                max_triangles,
+                open_bottom,
+            };
+            let config = mesh_cmd::load_config(config.as_deref(), &overrides)?;
+            println!("{}", mesh_cmd::mesh(&input, &out, &config, ascii, json)?);
+            Ok(())
+        }
+        Cmd::EvalMesh {
+            mesh,
+            truth,
+            samples,
+            seed,
+            json,
+        } => {
+            println!(
+                "{}",
+                eval_mesh_cmd::eval_mesh(&mesh, &truth, samples, seed, json)?
+            );
+            Ok(())
+        }
+        Cmd::Bench {
+            bench:
+                BenchCmd::Mesh {
+                    points,
+                    repeat,
+                    object,
+                    config,
+                    json,
+                },
+        } => {
+            let config = mesh_cmd::load_config(config.as_deref(), &Default::default())?;
+            let report = bench_mesh::bench_mesh(points, repeat, object.as_deref(), &config)?;
+            if json {
+                println!(
+                    "{}",
+                    serde_json::to_string_pretty(&report).map_err(|e| e.to_string())?
+                );
+            } else {
+                print!("{}", bench_mesh::render(&report));
+            }
             Ok(())
         }
         Cmd::GraspEval {
