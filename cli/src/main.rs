@@ -8,6 +8,7 @@ mod bench_ik;
 mod bench_ipc;
 mod bench_mesh;
 mod bench_perception;
+mod bench_register;
 mod can_cmd;
 mod eval_mesh_cmd;
 mod grasp_cmd;
@@ -15,6 +16,7 @@ mod grasp_eval;
 mod inspect;
 mod latency_stats;
 mod mesh_cmd;
+mod register_cmd;
 mod run_system;
 mod segment_cmd;
 mod sim_cmd;
@@ -106,6 +108,39 @@ enum Cmd {
         /// Seconds to wait for the service to appear.
         #[arg(long, default_value_t = 10.0)]
         wait: f64,
+        #[arg(long)]
+        json: bool,
+    },
+    /// Register the views of an object turned between them (thesis 1.2.5, then ICP) and
+    /// merge them into one cloud; `--poses` writes each view's pose in the first view's
+    /// frame (JSON: `view`, `rotation` [x, y, z, w], `translation` [x, y, z] m).
+    Register {
+        /// View files (PCD or PLY), all in one fixed frame, the first defines the output frame.
+        #[arg(required = true, num_args = 1..)]
+        views: Vec<PathBuf>,
+        /// Nominal turn of the object in each view relative to the first, in degrees,
+        /// right-handed about --axis, one per view (default: k·360/n).
+        #[arg(long, allow_hyphen_values = true, value_name = "DEG,...")]
+        angles: Option<String>,
+        /// The turning axis in the views' frame: x, y or z (default z, or the config's).
+        #[arg(long, value_parser = ["x", "y", "z"])]
+        axis: Option<String>,
+        /// The camera position in the views' frame, m (default 0,0,0: sensor-frame files;
+        /// base-frame views: where the extrinsics put the camera, e.g. 0,0,1.1).
+        #[arg(long, allow_hyphen_values = true, value_name = "X,Y,Z")]
+        camera: Option<String>,
+        /// Merged cloud (binary PCD).
+        #[arg(long)]
+        out: PathBuf,
+        /// Write the poses as JSON here.
+        #[arg(long)]
+        poses: Option<PathBuf>,
+        /// A TOML file with a [registration] table (default: the built-in defaults).
+        #[arg(long)]
+        config: Option<PathBuf>,
+        /// The thesis' registration only (nominal angles about p_rot, no ICP).
+        #[arg(long)]
+        thesis_only: bool,
         #[arg(long)]
         json: bool,
     },
@@ -376,6 +411,19 @@ enum BenchCmd {
         #[arg(long)]
         json: bool,
     },
+    /// Registration time of simulated views of an object turned between them (thesis step
+    /// and refinement separately) and the worst view's error against the truth.
+    Register {
+        #[arg(long, default_value_t = 8)]
+        views: usize,
+        /// Registrations of the same views.
+        #[arg(long, default_value_t = 5)]
+        repeat: usize,
+        #[arg(long, default_value_t = 1)]
+        seed: u64,
+        #[arg(long)]
+        json: bool,
+    },
     Grasp {
         /// Mesh or scene files, as for grasp-eval.
         #[arg(long, num_args = 1.., required = true)]
@@ -592,6 +640,53 @@ fn run(cli: Cli) -> Result<(), String> {
                 "{}",
                 can_cmd::probe(&bus, &t, Duration::from_millis(window_ms), json)?
             );
+            Ok(())
+        }
+        Cmd::Register {
+            views,
+            angles,
+            axis,
+            camera,
+            out,
+            poses,
+            config,
+            thesis_only,
+            json,
+        } => {
+            println!(
+                "{}",
+                register_cmd::run(&register_cmd::RegisterOptions {
+                    views: &views,
+                    angles: angles.as_deref(),
+                    axis: axis.as_deref(),
+                    camera: camera.as_deref(),
+                    out: &out,
+                    poses: poses.as_deref(),
+                    config: config.as_deref(),
+                    thesis_only,
+                    json,
+                })?
+            );
+            Ok(())
+        }
+        Cmd::Bench {
+            bench:
+                BenchCmd::Register {
+                    views,
+                    repeat,
+                    seed,
+                    json,
+                },
+        } => {
+            let r = bench_register::run(views, repeat, seed)?;
+            if json {
+                println!(
+                    "{}",
+                    serde_json::to_string_pretty(&r).map_err(|e| e.to_string())?
+                );
+            } else {
+                print!("{}", bench_register::render(&r));
+            }
             Ok(())
         }
         Cmd::Grasp {
