@@ -135,7 +135,7 @@ enum Cmd {
         /// Write the poses as JSON here.
         #[arg(long)]
         poses: Option<PathBuf>,
-        /// A TOML file with a [registration] table (default: the built-in defaults).
+        /// A TOML file with a `[registration]` table (default: the built-in defaults).
         #[arg(long)]
         config: Option<PathBuf>,
         /// The thesis' registration only (nominal angles about p_rot, no ICP).
@@ -206,7 +206,7 @@ enum Cmd {
         input: PathBuf,
         #[arg(long)]
         out: PathBuf,
-        /// A TOML file whose [mesh] table configures the assembly (default: built-in defaults).
+        /// A TOML file whose `[mesh]` table configures the assembly (default: built-in defaults).
         #[arg(long)]
         config: Option<PathBuf>,
         /// Grid spacing (mm), overriding mesh.voxel_m.
@@ -376,7 +376,7 @@ enum BenchCmd {
         /// Object mesh (.obj, .ply; metres, z up; default: a 15 cm cylinder).
         #[arg(long)]
         object: Option<PathBuf>,
-        /// A TOML file whose [mesh] table configures the assembly.
+        /// A TOML file whose `[mesh]` table configures the assembly.
         #[arg(long)]
         config: Option<PathBuf>,
         #[arg(long)]
