@@ -17,7 +17,7 @@
 //! up first when the TCP is near the table, then moves home.
 
 use kinematics::{ArmModel, IkError, IkOptions, Joints};
-use nalgebra::{Isometry3, Translation3, Vector3};
+use nalgebra::{Isometry3, Translation3, UnitQuaternion, Vector3};
 use shared_types::msg::arm::ArmPhase;
 use thiserror::Error;
 
@@ -150,7 +150,41 @@ impl Planner<'_> {
     /// The grasp execution sequence at `grasp` (the TCP pose of `grasp/pose`), turning the
     /// object by `rotation_rad` (None: the first manipulation), the jaws opened to `opening_m`
     /// (0: the configured pre-grasp opening) plus the margin.
+    ///
+    /// A parallel gripper holds the same grasp turned by π about its approach axis (the
+    /// TCP's z, down for a top-down grasp), with other joints: both are planned and the
+    /// quicker one is taken, so a grasp whose first orientation runs the wrist into a limit
+    /// or a singularity is not refused for it. When neither can be planned, the refusal is
+    /// the one of the orientation given.
     pub fn manipulation(
+        &self,
+        current: &Joints,
+        grasp: &Isometry3<f64>,
+        rotation_rad: Option<f64>,
+        opening_m: f64,
+    ) -> Result<Plan, Refusal> {
+        let given = self.manipulation_as_given(current, grasp, rotation_rad, opening_m);
+        if matches!(given, Err(Refusal::InvalidGoal(_))) {
+            return given;
+        }
+        let mut twin = *grasp;
+        twin.rotation *= UnitQuaternion::from_axis_angle(&Vector3::z_axis(), std::f64::consts::PI);
+        match (
+            given,
+            self.manipulation_as_given(current, &twin, rotation_rad, opening_m),
+        ) {
+            (Ok(a), Ok(b)) => Ok(if b.duration_s() < a.duration_s() {
+                b
+            } else {
+                a
+            }),
+            (Ok(a), Err(_)) => Ok(a),
+            (Err(_), Ok(b)) => Ok(b),
+            (Err(e), Err(_)) => Err(e),
+        }
+    }
+
+    fn manipulation_as_given(
         &self,
         current: &Joints,
         grasp: &Isometry3<f64>,
@@ -326,11 +360,52 @@ mod tests {
         assert!((at_grasp.translation.vector - grasp.translation.vector).norm() < 1e-3);
         let placed = model.fk(&plan.steps[5].motion.end());
         assert!((placed.translation.z - 0.565).abs() < 1e-3);
-        let turn = grasp.rotation.inverse() * placed.rotation;
+        // (The grasp as given or its twin, whichever was quicker: turned from where it was.)
+        let turn = at_grasp.rotation.inverse() * placed.rotation;
         assert!((turn.angle() - std::f64::consts::TAU / 6.0).abs() < 2e-3);
         assert_eq!(plan.steps.last().unwrap().motion.end(), [0.0; 7]);
         let first = p.manipulation(&[0.0; 7], &grasp, None, 0.05).unwrap();
         assert!(!first.phases().contains(&Rotate));
+    }
+
+    #[test]
+    fn a_grasp_the_wrist_cannot_reach_is_taken_turned_by_half_a_turn() {
+        let model = ArmModel::default();
+        let safety = SafetyEnvelope::new(SafetyConfig::default());
+        let seq = SequenceConfig::default();
+        let p = planner(&model, &safety, &seq);
+        let turn = Some(std::f64::consts::FRAC_PI_4);
+        let (mut given_failed, mut failed) = (Vec::new(), Vec::new());
+        for k in 0..72 {
+            let yaw = f64::from(k) * 5f64.to_radians();
+            let grasp = top_down(0.45, -0.2, 0.56, yaw);
+            if p.manipulation_as_given(&[0.0; 7], &grasp, turn, 0.05)
+                .is_err()
+            {
+                given_failed.push(k * 5);
+            }
+            match p.manipulation(&[0.0; 7], &grasp, turn, 0.05) {
+                Ok(plan) => {
+                    // The jaws close on the same line: the grasp as given or its twin.
+                    let at = model.fk(&plan.steps[1].motion.end());
+                    assert!((at.translation.vector - grasp.translation.vector).norm() < 1e-3);
+                    let off = (grasp.rotation.inverse() * at.rotation).angle();
+                    assert!(
+                        off < 2e-3 || (off - std::f64::consts::PI).abs() < 2e-3,
+                        "yaw {}: {off}",
+                        k * 5
+                    );
+                }
+                Err(_) => failed.push(k * 5),
+            }
+        }
+        println!("as given, refused at yaw {given_failed:?}; with the twin {failed:?}");
+        assert!(
+            !given_failed.is_empty(),
+            "the sweep no longer needs the twin: widen it"
+        );
+        assert!(failed.len() <= given_failed.len());
+        assert!(failed.is_empty(), "refused at yaw {failed:?}");
     }
 
     #[test]

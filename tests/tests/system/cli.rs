@@ -144,25 +144,73 @@ fn hz_reports_rate_and_size_of_a_live_cloud_service() {
 }
 
 #[test]
-fn run_starts_capture_and_shows_the_clouds() {
+fn run_starts_the_listed_processes_and_stops_them() {
     let (dir, prefix) = synthetic_system("cli_run", 1000);
+    std::fs::write(
+        dir.path().join("sim.toml"),
+        "[run]\nmodels = 0\nlog_dir = \"logs\"\n\n[[process]]\nname = \"capture\"\nbinary = \"autodidact-capture\"\nconfig = \"capture.toml\"\n\n[[process]]\nname = \"perception\"\nbinary = \"autodidact-perception\"\nconfig = \"perception.toml\"\n",
+    )
+    .unwrap();
     let config_dir = dir.path().to_str().unwrap().to_string();
     let out = autodidact(&[
         "run",
         "--config-dir",
         &config_dir,
         "--duration",
-        "2",
+        "3",
         "--json",
     ]);
-    let windows = json_lines(&out);
+    let events = json_lines(&out);
+    let started: Vec<_> = events
+        .iter()
+        .filter(|e| e["event"] == "started")
+        .map(|e| e["process"].as_str().unwrap())
+        .collect();
+    assert_eq!(started, ["capture", "perception"], "{out}");
     assert!(
-        windows
+        events
             .iter()
-            .any(|w| w["messages"].as_u64().unwrap() > 0 && w["points"] == 1000),
-        "{out}"
+            .any(|e| e["event"] == "status" && e["frames"].as_u64().unwrap() > 0),
+        "no frames seen\n{out}"
     );
+    let summary = events.last().unwrap();
+    assert_eq!(summary["event"], "summary", "{out}");
+    assert_eq!(summary["stopped_by"], "duration");
+    assert!(summary["models"].as_array().unwrap().is_empty());
+    assert!(dir.path().join("logs/capture.log").is_file());
+    assert!(pids_with(&[&prefix]).is_empty(), "processes left after run");
     remove_prefix_leftovers(&prefix);
+}
+
+#[test]
+fn run_refuses_a_bad_run_file_with_the_key() {
+    let dir = TempDir::new("cli_run_bad");
+    let file = dir.path().join("sim.toml");
+    std::fs::write(
+        &file,
+        "[[process]]\nname = \"a\"\nbinary = \"autodidact-nope\"\n",
+    )
+    .unwrap();
+    let out = Command::new(bin("autodidact"))
+        .args(["run", "--config"])
+        .arg(&file)
+        .output()
+        .unwrap();
+    assert!(!out.status.success());
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("autodidact-nope not found"), "{err}");
+    std::fs::write(
+        &file,
+        "[run]\nmodels = -1\n[[process]]\nname = \"a\"\nbinary = \"b\"\n",
+    )
+    .unwrap();
+    let out = Command::new(bin("autodidact"))
+        .args(["run", "--config"])
+        .arg(&file)
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(!out.status.success() && err.contains("run.models"), "{err}");
 }
 
 #[test]

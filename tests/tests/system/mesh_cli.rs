@@ -11,41 +11,6 @@ use autodidact_tests::*;
 use cloud_io::TriangleMesh;
 use shared_types::PointXYZRGB;
 
-fn run(args: &[&str]) -> Output {
-    // One scratch folder per call: the tests run in parallel.
-    static CALLS: AtomicUsize = AtomicUsize::new(0);
-    let call = CALLS.fetch_add(1, Ordering::Relaxed);
-    let scratch = TempDir::new(&format!("mesh_cli_run_{call}"));
-    let (out, err) = (scratch.path().join("stdout"), scratch.path().join("stderr"));
-    let mut child = ChildGuard::spawn(
-        "autodidact",
-        Command::new(bin("autodidact"))
-            .args(args)
-            .stdout(std::fs::File::create(&out).unwrap())
-            .stderr(std::fs::File::create(&err).unwrap()),
-    )
-    .unwrap();
-    let status = child
-        .wait_timeout(Duration::from_secs(300))
-        .expect("autodidact finishes");
-    Output {
-        status,
-        stdout: std::fs::read(&out).unwrap(),
-        stderr: std::fs::read(&err).unwrap(),
-    }
-}
-
-fn json(args: &[&str]) -> serde_json::Value {
-    let o = run(args);
-    assert!(
-        o.status.success(),
-        "{args:?}: {}",
-        String::from_utf8_lossy(&o.stderr)
-    );
-    let text = String::from_utf8_lossy(&o.stdout);
-    serde_json::from_str(&text).unwrap_or_else(|e| panic!("{e}: {text}"))
-}
-
 fn num(v: &serde_json::Value, key: &str) -> f64 {
     v[key]
         .as_f64()
@@ -149,7 +114,7 @@ fn mesh_then_eval_mesh_meet_the_targets_with_the_documented_keys() {
     write_cloud(&cloud);
     cloud_io::ply::write_mesh(&truth, &truth_box(), cloud_io::ply::PlyEncoding::Ascii).unwrap();
 
-    let m = json(&[
+    let m = autodidact_json(&[
         "mesh",
         cloud.to_str().unwrap(),
         "--out",
@@ -194,7 +159,7 @@ fn mesh_then_eval_mesh_meet_the_targets_with_the_documented_keys() {
         "{lo:?} {hi:?}"
     );
 
-    let e = json(&[
+    let e = autodidact_json(&[
         "eval-mesh",
         out.to_str().unwrap(),
         "--truth",
@@ -233,7 +198,7 @@ fn mesh_then_eval_mesh_meet_the_targets_with_the_documented_keys() {
     assert_eq!(num(&e, "samples"), 20000.0);
 
     // The truth against itself, text output.
-    let o = run(&[
+    let o = run_autodidact(&[
         "eval-mesh",
         truth.to_str().unwrap(),
         "--truth",
@@ -252,7 +217,7 @@ fn bad_inputs_are_refused_naming_the_file() {
     let dir = TempDir::new("mesh_cli_bad");
     let missing = dir.path().join("missing.pcd");
     let out = dir.path().join("out.ply");
-    let o = run(&[
+    let o = run_autodidact(&[
         "mesh",
         missing.to_str().unwrap(),
         "--out",
@@ -269,7 +234,7 @@ fn bad_inputs_are_refused_naming_the_file() {
         cloud_io::pcd::Encoding::Ascii,
     )
     .unwrap();
-    let o = run(&[
+    let o = run_autodidact(&[
         "mesh",
         nan.to_str().unwrap(),
         "--out",
@@ -289,7 +254,7 @@ fn bad_inputs_are_refused_naming_the_file() {
         cloud_io::pcd::Encoding::Ascii,
     )
     .unwrap();
-    let o = run(&[
+    let o = run_autodidact(&[
         "mesh",
         empty.to_str().unwrap(),
         "--out",
@@ -300,7 +265,7 @@ fn bad_inputs_are_refused_naming_the_file() {
 
     let garbage = dir.path().join("garbage.ply");
     std::fs::write(&garbage, "not a ply file\n").unwrap();
-    let o = run(&[
+    let o = run_autodidact(&[
         "eval-mesh",
         garbage.to_str().unwrap(),
         "--truth",
@@ -310,14 +275,14 @@ fn bad_inputs_are_refused_naming_the_file() {
     let err = String::from_utf8_lossy(&o.stderr);
     assert!(err.contains("garbage.ply"), "{err}");
 
-    let o = run(&["mesh", nan.to_str().unwrap(), "--out", "mesh.obj"]);
+    let o = run_autodidact(&["mesh", nan.to_str().unwrap(), "--out", "mesh.obj"]);
     let err = String::from_utf8_lossy(&o.stderr);
     assert!(err.contains("give --out a .ply name"), "{err}");
 }
 
 #[test]
 fn bench_mesh_reports_time_and_quality() {
-    let v = json(&[
+    let v = autodidact_json(&[
         "bench", "mesh", "--points", "8000", "--repeat", "1", "--json",
     ]);
     for key in [

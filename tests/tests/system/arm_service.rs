@@ -8,10 +8,8 @@ use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
 
-use arm::config::ArmConfig;
 use autodidact_tests::*;
 use nalgebra::UnitQuaternion;
-use schunk::emulator::config::SimConfig;
 use shared_types::Pose;
 use shared_types::StageId;
 use shared_types::clock::monotonic_ns;
@@ -22,39 +20,7 @@ use shared_types::msg::arm::{
 use shared_types::msg::modules::{FaultCommand, FaultKind, ModuleStates};
 use transport::{LabelSubscriber, MessagePublisher, MessageSubscriber, RequestClient, Transport};
 
-const FAST_VELOCITY: f64 = 1.5;
-const FAST_ACCELERATION: f64 = 4.0;
-
 /// Emulator and controller with the same fast joints, so the sequence takes seconds.
-fn write_fast_configs(dir: &std::path::Path, bus: &str) {
-    let mut sim = SimConfig {
-        bus: bus.into(),
-        ..Default::default()
-    };
-    for m in &mut sim.modules {
-        if m.name.starts_with("arm_") {
-            m.max_velocity = FAST_VELOCITY as f32;
-            m.max_acceleration = FAST_ACCELERATION as f32;
-        }
-    }
-    std::fs::write(dir.join("schunk-sim.toml"), toml::to_string(&sim).unwrap()).unwrap();
-    let mut arm = ArmConfig::default();
-    arm.bus.bus = bus.into();
-    for j in &mut arm.kinematics.joints {
-        j.max_velocity_rad_s = FAST_VELOCITY;
-        j.max_acceleration_rad_s2 = FAST_ACCELERATION;
-    }
-    arm.motion.linear_speed_m_s = 0.25;
-    arm.motion.linear_acceleration_m_s2 = 1.0;
-    arm.motion.angular_speed_rad_s = 1.5;
-    arm.motion.angular_acceleration_rad_s2 = 4.0;
-    arm.motion.gripper_speed_m_s = 0.08;
-    arm.motion.gripper_close_speed_m_s = 0.03;
-    // The tests share the machine with others: the emulator may lag more than a drive would.
-    arm.motion.goal_time_s = 3.0;
-    std::fs::write(dir.join("arm.toml"), toml::to_string(&arm).unwrap()).unwrap();
-}
-
 fn top_down(x: f64, y: f64, z: f64) -> Pose {
     let q = UnitQuaternion::from_euler_angles(0.0, std::f64::consts::PI, 0.0);
     let q = q.quaternion();
@@ -126,7 +92,7 @@ fn the_arm_process_runs_a_sequence_and_stops_on_an_emergency_stop() {
     let dir = TempDir::new("arm_service");
     let prefix = unique_prefix("arm_service");
     write_configs(dir.path(), &prefix, 1000, "");
-    write_fast_configs(dir.path(), "shm:arm");
+    write_fast_arm_configs(dir.path(), "shm:arm", None);
     let _sim = spawn_service(
         dir.path(),
         "autodidact-schunk-sim",
@@ -358,7 +324,7 @@ fn the_sequence_turns_the_simulated_object_about_the_vertical_through_the_grasp(
         dir.path().join("arm.toml").display().to_string()
     );
     let config = write_configs(dir.path(), &prefix, 400_000, &capture);
-    write_fast_configs(dir.path(), "shm:arm");
+    write_fast_arm_configs(dir.path(), "shm:arm", None);
     let _sim = spawn_service(
         dir.path(),
         "autodidact-schunk-sim",

@@ -8,43 +8,6 @@ use std::time::Duration;
 use autodidact_tests::*;
 use nalgebra::{Isometry3, Point3, Translation3, UnitQuaternion};
 
-fn run(args: &[&str]) -> Output {
-    // Tests run in parallel: one scratch folder per call.
-    static CALLS: AtomicUsize = AtomicUsize::new(0);
-    let scratch = TempDir::new(&format!(
-        "arm_cli_{}",
-        CALLS.fetch_add(1, Ordering::Relaxed)
-    ));
-    let (out, err) = (scratch.path().join("stdout"), scratch.path().join("stderr"));
-    let mut child = ChildGuard::spawn(
-        "autodidact",
-        Command::new(bin("autodidact"))
-            .args(args)
-            .stdout(std::fs::File::create(&out).unwrap())
-            .stderr(std::fs::File::create(&err).unwrap()),
-    )
-    .unwrap();
-    let status = child
-        .wait_timeout(Duration::from_secs(60))
-        .expect("autodidact finishes");
-    Output {
-        status,
-        stdout: std::fs::read(&out).unwrap(),
-        stderr: std::fs::read(&err).unwrap(),
-    }
-}
-
-fn json(args: &[&str]) -> serde_json::Value {
-    let o = run(args);
-    assert!(
-        o.status.success(),
-        "{args:?}: {}",
-        String::from_utf8_lossy(&o.stderr)
-    );
-    let text = String::from_utf8_lossy(&o.stdout);
-    serde_json::from_str(&text).unwrap_or_else(|e| panic!("{e}: {text}"))
-}
-
 fn floats(v: &serde_json::Value) -> Vec<f64> {
     serde_json::from_value(v.clone()).unwrap()
 }
@@ -75,7 +38,7 @@ fn fk_of_home_is_the_straight_arm_above_the_mount() {
     assert!(
         (expected.coords - nalgebra::Vector3::new(-0.368378, -0.752788, 1.582623)).norm() < 1e-6
     );
-    let v = json(&["arm", "fk", "0", "0", "0", "0", "0", "0", "0", "--json"]);
+    let v = autodidact_json(&["arm", "fk", "0", "0", "0", "0", "0", "0", "0", "--json"]);
     let p = floats(&v["position"]);
     for (got, want) in p.iter().zip(expected.coords.iter()) {
         assert!((got - want).abs() < 1e-6, "{v}");
@@ -87,7 +50,7 @@ fn fk_of_home_is_the_straight_arm_above_the_mount() {
     assert_eq!(floats(&v["rpy_rad"]).len(), 3);
     // The shipped config/arm.toml gives the same.
     let config = repo_config_dir().join("arm.toml");
-    let w = json(&[
+    let w = autodidact_json(&[
         "arm",
         "fk",
         "0",
@@ -103,7 +66,7 @@ fn fk_of_home_is_the_straight_arm_above_the_mount() {
     ]);
     assert_eq!(v, w);
     // Text output names the frame.
-    let o = run(&["arm", "fk", "0", "0", "0", "0", "0", "0", "0"]);
+    let o = run_autodidact(&["arm", "fk", "0", "0", "0", "0", "0", "0", "0"]);
     let text = String::from_utf8_lossy(&o.stdout);
     assert!(text.contains("-0.368378, -0.752788, 1.582623"), "{text}");
 }
@@ -111,12 +74,12 @@ fn fk_of_home_is_the_straight_arm_above_the_mount() {
 #[test]
 fn ik_round_trips_fk() {
     // Home: its own pose from the home seed.
-    let home = json(&["arm", "fk", "0", "0", "0", "0", "0", "0", "0", "--json"]);
+    let home = autodidact_json(&["arm", "fk", "0", "0", "0", "0", "0", "0", "0", "--json"]);
     let mut args = vec!["arm".to_string(), "ik".into()];
     args.extend(pose_args(&home));
     args.push("--json".into());
     let refs: Vec<&str> = args.iter().map(String::as_str).collect();
-    let s = json(&refs);
+    let s = autodidact_json(&refs);
     for j in floats(&s["joints"]) {
         assert!(j.abs() < 1e-6, "{s}");
     }
@@ -126,7 +89,7 @@ fn ik_round_trips_fk() {
     let mut fk_args = vec!["arm", "fk"];
     fk_args.extend(q);
     fk_args.push("--json");
-    let pose = json(&fk_args);
+    let pose = autodidact_json(&fk_args);
     let mut args = vec!["arm".to_string(), "ik".into()];
     args.extend(pose_args(&pose));
     args.extend([
@@ -135,7 +98,7 @@ fn ik_round_trips_fk() {
         "--json".into(),
     ]);
     let refs: Vec<&str> = args.iter().map(String::as_str).collect();
-    let s = json(&refs);
+    let s = autodidact_json(&refs);
     assert_eq!(floats(&s["joints"]).len(), 7);
     assert!(s["iterations"].as_u64().unwrap() >= 1);
     assert!(s["position_error_m"].as_f64().unwrap() < 1e-4, "{s}");
@@ -144,7 +107,7 @@ fn ik_round_trips_fk() {
     let mut back = vec!["arm", "fk"];
     back.extend(joints.iter().map(String::as_str));
     back.push("--json");
-    let again = json(&back);
+    let again = autodidact_json(&back);
     let (a, b) = (floats(&pose["position"]), floats(&again["position"]));
     let d = a
         .iter()
@@ -157,25 +120,25 @@ fn ik_round_trips_fk() {
 
 #[test]
 fn ik_of_an_unreachable_pose_fails_saying_why() {
-    let o = run(&["arm", "ik", "3", "0", "0.8", "0", "0", "0", "1"]);
+    let o = run_autodidact(&["arm", "ik", "3", "0", "0.8", "0", "0", "0", "1"]);
     assert!(!o.status.success());
     let err = String::from_utf8_lossy(&o.stderr);
     assert!(err.contains("reach"), "{err}");
     assert!(err.contains("m from the shoulder"), "{err}");
     // --json: the reason on stdout too.
-    let o = run(&["arm", "ik", "3", "0", "0.8", "0", "0", "0", "1", "--json"]);
+    let o = run_autodidact(&["arm", "ik", "3", "0", "0.8", "0", "0", "0", "1", "--json"]);
     assert!(!o.status.success());
     let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
     assert!(v["error"].as_str().unwrap().contains("out of reach"), "{v}");
     // A quaternion far from unit is refused, not guessed.
-    let o = run(&["arm", "ik", "0.3", "-0.2", "0.6", "0", "0", "0", "2"]);
+    let o = run_autodidact(&["arm", "ik", "0.3", "-0.2", "0.6", "0", "0", "0", "2"]);
     assert!(!o.status.success());
     assert!(String::from_utf8_lossy(&o.stderr).contains("unit quaternion"));
 }
 
 #[test]
 fn fk_beyond_a_joint_limit_is_refused_naming_the_joint() {
-    let o = run(&["arm", "fk", "0", "0", "0", "-2.3", "0", "0", "0"]);
+    let o = run_autodidact(&["arm", "fk", "0", "0", "0", "-2.3", "0", "0", "0"]);
     assert!(!o.status.success());
     let err = String::from_utf8_lossy(&o.stderr);
     assert!(
@@ -211,10 +174,10 @@ fn a_bad_config_names_the_file_and_key() {
         ]
     };
     let a = args(file.to_str().unwrap());
-    let o = run(&a.iter().map(String::as_str).collect::<Vec<_>>());
+    let o = run_autodidact(&a.iter().map(String::as_str).collect::<Vec<_>>());
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     std::fs::write(&file, "[kinematics.mount]\nrpy = [0.0, 0.0, 0.0]\n").unwrap();
-    let o = run(&a.iter().map(String::as_str).collect::<Vec<_>>());
+    let o = run_autodidact(&a.iter().map(String::as_str).collect::<Vec<_>>());
     assert!(!o.status.success());
     let err = String::from_utf8_lossy(&o.stderr);
     assert!(

@@ -8,38 +8,6 @@ use std::time::Duration;
 use autodidact_tests::*;
 use shared_types::PointXYZRGB;
 
-fn run(args: &[&str]) -> Output {
-    let scratch = TempDir::new(&format!("grasp_cli_{}", args.len()));
-    let (out, err) = (scratch.path().join("stdout"), scratch.path().join("stderr"));
-    let mut child = ChildGuard::spawn(
-        "autodidact",
-        Command::new(bin("autodidact"))
-            .args(args)
-            .stdout(std::fs::File::create(&out).unwrap())
-            .stderr(std::fs::File::create(&err).unwrap()),
-    )
-    .unwrap();
-    let status = child
-        .wait_timeout(Duration::from_secs(300))
-        .expect("autodidact finishes");
-    Output {
-        status,
-        stdout: std::fs::read(&out).unwrap(),
-        stderr: std::fs::read(&err).unwrap(),
-    }
-}
-
-fn json(args: &[&str]) -> serde_json::Value {
-    let o = run(args);
-    assert!(
-        o.status.success(),
-        "{args:?}: {}",
-        String::from_utf8_lossy(&o.stderr)
-    );
-    let text = String::from_utf8_lossy(&o.stdout);
-    serde_json::from_str(&text).unwrap_or_else(|e| panic!("{e}: {text}"))
-}
-
 /// The top and the camera-facing side of a 5 cm × 12 cm × 10 cm box on a table at z = 0.5.
 fn write_box(path: &Path, width_m: f32) {
     let mut points = Vec::new();
@@ -77,7 +45,7 @@ fn grasp_json_has_the_documented_keys_for_both_methods() {
     let file = dir.path().join("box.pcd");
     write_box(&file, 0.05);
     for method in ["improved", "thesis"] {
-        let v = json(&[
+        let v = autodidact_json(&[
             "grasp",
             file.to_str().unwrap(),
             "--method",
@@ -100,7 +68,7 @@ fn grasp_json_has_the_documented_keys_for_both_methods() {
         assert!(v["compute_ms"].as_f64().unwrap() > 0.0);
     }
     // Text output names the verdict.
-    let o = run(&["grasp", file.to_str().unwrap()]);
+    let o = run_autodidact(&["grasp", file.to_str().unwrap()]);
     assert!(String::from_utf8_lossy(&o.stdout).starts_with("graspable"));
 }
 
@@ -109,7 +77,7 @@ fn grasp_refuses_a_wide_object_and_a_bad_file_clearly() {
     let dir = TempDir::new("grasp_cli_refuse");
     let wide = dir.path().join("wide.pcd");
     write_box(&wide, 0.09);
-    let v = json(&["grasp", wide.to_str().unwrap(), "--json"]);
+    let v = autodidact_json(&["grasp", wide.to_str().unwrap(), "--json"]);
     assert_eq!(v["verdict"], "not_graspable");
     assert_eq!(v["detail"], "too_wide");
     assert!(v["tcp"].is_null());
@@ -117,10 +85,10 @@ fn grasp_refuses_a_wide_object_and_a_bad_file_clearly() {
 
     let bad = dir.path().join("bad.pcd");
     std::fs::write(&bad, "not a point cloud\n").unwrap();
-    let o = run(&["grasp", bad.to_str().unwrap()]);
+    let o = run_autodidact(&["grasp", bad.to_str().unwrap()]);
     assert!(!o.status.success());
     assert!(String::from_utf8_lossy(&o.stderr).contains("bad.pcd"));
-    let o = run(&["grasp", wide.to_str().unwrap(), "--method", "magic"]);
+    let o = run_autodidact(&["grasp", wide.to_str().unwrap(), "--method", "magic"]);
     assert!(!o.status.success());
     assert!(String::from_utf8_lossy(&o.stderr).contains("--method magic"));
 }
@@ -131,7 +99,7 @@ fn grasp_finds_a_grasp_on_the_krylon_can() {
     let Some(file) = data_file("krylon.pcd") else {
         return;
     };
-    let v = json(&["grasp", file.to_str().unwrap(), "--json"]);
+    let v = autodidact_json(&["grasp", file.to_str().unwrap(), "--json"]);
     assert_eq!(v["verdict"], "graspable", "{v}");
     let tcp: Vec<f64> = serde_json::from_value(v["tcp"].clone()).unwrap();
     assert!(tcp[0].hypot(tcp[1]) < 0.01, "through the can's axis: {v}");
@@ -148,7 +116,7 @@ fn grasp_eval_reports_rates_and_reasons_in_json() {
          [[objects]]\nname = \"slab\"\nprimitive = { kind = \"box\", size_m = [0.12, 0.12, 0.04] }\nposition_m = [0.7, 0.3]\n",
     )
     .unwrap();
-    let v = json(&[
+    let v = autodidact_json(&[
         "grasp-eval",
         "--objects",
         scene.to_str().unwrap(),
@@ -187,7 +155,7 @@ fn grasp_eval_reports_rates_and_reasons_in_json() {
     let rate = v["overall_success_rate"].as_f64().unwrap();
     assert!((rate - 0.5).abs() < 1e-9, "{rate}");
 
-    let o = run(&[
+    let o = run_autodidact(&[
         "grasp-eval",
         "--objects",
         "/nonexistent.obj",
