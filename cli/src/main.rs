@@ -16,7 +16,9 @@ mod grasp_eval;
 mod inspect;
 mod latency_stats;
 mod mesh_cmd;
+mod reconstruct_cmd;
 mod register_cmd;
+mod run_config;
 mod run_system;
 mod segment_cmd;
 mod sim_cmd;
@@ -68,18 +70,25 @@ impl Target {
 
 #[derive(Debug, Subcommand)]
 enum Cmd {
-    /// Start the system on its configured (by default simulated/replayed) hardware and show
-    /// what flows; Ctrl-C stops it.
+    /// Start every process of the system (by default on simulated hardware: config/sim.toml),
+    /// restart any that exits, follow the supervisor, print each model as it is built; stop
+    /// after `[run] models` models, --duration or Ctrl-C.
     Run {
+        /// The run file: which processes with which configs (default: CONFIG_DIR/sim.toml).
+        #[arg(long)]
+        config: Option<PathBuf>,
         #[command(flatten)]
         target: Target,
         /// Stop after this many seconds.
         #[arg(long)]
         duration: Option<f64>,
-        /// One JSON object per second instead of text.
+        /// Stop after this many models (0: never), overriding `[run] models`.
+        #[arg(long)]
+        models: Option<u32>,
+        /// One JSON object per line: every event, a status each second, the summary last.
         #[arg(long)]
         json: bool,
-        /// Simulate this scene (config/scenes/*.toml) instead of the configured backend.
+        /// Simulate this scene (config/scenes/*.toml): the capture process's --scene.
         #[arg(long)]
         scene: Option<PathBuf>,
     },
@@ -141,6 +150,24 @@ enum Cmd {
         /// The thesis' registration only (nominal angles about p_rot, no ICP).
         #[arg(long)]
         thesis_only: bool,
+        #[arg(long)]
+        json: bool,
+    },
+    /// Build the model of a complete session folder (LIBRARY/sessions/NAME) into
+    /// LIBRARY/models/NAME: what autodidact-reconstruct does for the supervisor.
+    Reconstruct {
+        /// The session folder (with its manifest.json).
+        session: PathBuf,
+        /// Reconstruction config (default: CONFIG_DIR/reconstruct.toml, else the defaults).
+        #[arg(long)]
+        config: Option<PathBuf>,
+        /// Config folder for the default config.
+        #[arg(long)]
+        config_dir: Option<PathBuf>,
+        /// Rebuild the model even if the folder has one.
+        #[arg(long)]
+        force: bool,
+        /// Print the model record (model.json) with `model_dir`.
         #[arg(long)]
         json: bool,
     },
@@ -525,22 +552,38 @@ fn main() -> ExitCode {
 fn run(cli: Cli) -> Result<(), String> {
     match cli.command {
         Cmd::Run {
+            config,
             target,
             duration,
+            models,
             json,
             scene,
         } => {
+            let config = config.unwrap_or_else(|| target.config_dir().join("sim.toml"));
             let summary = run_system::run_system(&run_system::RunOptions {
-                config_dir: target.config_dir(),
+                config,
                 prefix: target.prefix.clone(),
                 duration: duration.map(|d| secs(d, "--duration")).transpose()?,
                 json,
                 scene,
+                models,
             })?;
-            if !json {
+            if json {
+                let mut v = serde_json::to_value(&summary).map_err(|e| e.to_string())?;
+                v["event"] = "summary".into();
+                println!("{v}");
+            } else {
                 println!(
-                    "{} clouds in {:.1} s ({:.2} Hz), {} lost",
-                    summary.messages, summary.seconds, summary.rate_hz, summary.lost
+                    "run: {} model(s) in {:.1} s ({} camera frames), stopped by {}{}",
+                    summary.models.len(),
+                    summary.seconds,
+                    summary.frames,
+                    summary.stopped_by,
+                    summary
+                        .models
+                        .iter()
+                        .map(|m| format!("\n  {}", m.model_dir))
+                        .collect::<String>()
                 );
             }
             Ok(())
@@ -687,6 +730,20 @@ fn run(cli: Cli) -> Result<(), String> {
             } else {
                 print!("{}", bench_register::render(&r));
             }
+            Ok(())
+        }
+        Cmd::Reconstruct {
+            session,
+            config,
+            config_dir,
+            force,
+            json,
+        } => {
+            let dir = config_dir.unwrap_or_else(transport::default_config_dir);
+            println!(
+                "{}",
+                reconstruct_cmd::run(&session, config.as_deref(), &dir, force, json)?
+            );
             Ok(())
         }
         Cmd::Grasp {

@@ -10,6 +10,7 @@
 //! | `grasp/pose` | [`msg::grasp::GraspResult`] | [`msg::grasp`] |
 //! | `arm/goal`, `arm/state` | [`msg::arm::ArmGoal`], [`msg::arm::ArmState`] | [`msg::arm`] |
 //! | `supervisor/state` | [`msg::supervisor::SupervisorState`] | [`msg::supervisor`] |
+//! | `reconstruct/request`, `reconstruct/status` | [`msg::reconstruct::ReconstructRequest`], [`msg::reconstruct::ReconstructStatus`] | [`msg::reconstruct`] |
 //! | `sim/truth` | `[u16]` labels + [`msg::truth::TruthHeader`] | [`msg::truth`] |
 
 pub mod clock;
@@ -19,6 +20,7 @@ pub mod msg;
 pub mod point;
 pub mod pose;
 pub mod services;
+pub mod session;
 
 pub use header::{CloudHeader, FrameId, MAX_STAGES, StageId, StageStamp, StageStamps};
 pub use iceoryx2_bb_elementary_traits::zero_copy_send::ZeroCopySend;

@@ -17,6 +17,10 @@ pub const ARM_HEARTBEAT: &str = "arm/heartbeat";
 /// Emergency stop for the arm from any client (`EmergencyStop`), served by a thread of its own.
 pub const ARM_EMERGENCY_STOP: &str = "arm/emergency_stop";
 pub const SUPERVISOR_STATE: &str = "supervisor/state";
+/// The model of a complete session (`ReconstructRequest` → `ReconstructReply`).
+pub const RECONSTRUCT_REQUEST: &str = "reconstruct/request";
+/// The reconstruction job's progress (`ReconstructStatus`).
+pub const RECONSTRUCT_STATUS: &str = "reconstruct/status";
 /// Simulation only: true labels per pixel and true object poses beside each frame.
 pub const SIM_TRUTH: &str = "sim/truth";
 /// The emulated Schunk modules' positions (`ModuleStates`), from `autodidact-schunk-sim`.
@@ -123,6 +127,23 @@ pub const ALL: &[ServiceInfo] = &[
         },
         producer: StageId::Supervisor,
         description: "scheduler state machine phase and view count",
+    },
+    ServiceInfo {
+        name: RECONSTRUCT_REQUEST,
+        payload: PayloadKind::RequestResponse {
+            request: "ReconstructRequest",
+            response: "ReconstructReply",
+        },
+        producer: StageId::Supervisor,
+        description: "build the model of a complete session folder (request-response)",
+    },
+    ServiceInfo {
+        name: RECONSTRUCT_STATUS,
+        payload: PayloadKind::Message {
+            payload: "ReconstructStatus",
+        },
+        producer: StageId::Reconstruct,
+        description: "reconstruction job: working, done (model folder) or failed (reason)",
     },
     ServiceInfo {
         name: SIM_TRUTH,

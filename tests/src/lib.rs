@@ -199,3 +199,103 @@ pub fn capture_failure(
     remove_prefix_leftovers(&prefix);
     log
 }
+
+/// Joint speed and acceleration of the fast arm configs (rad/s, rad/s²): about 3× the shipped
+/// ones, so a whole grasp-turn-release sequence takes seconds, not half a minute.
+pub const FAST_VELOCITY: f64 = 1.5;
+pub const FAST_ACCELERATION: f64 = 4.0;
+
+/// The table of `config/scenes/table_arm.toml` (centre and size, m), for the arm's safety
+/// envelope.
+pub const TABLE_ARM_TABLE: ([f64; 2], [f64; 2]) = ([0.6, -0.2], [0.8, 0.9]);
+
+/// Writes `schunk-sim.toml` and `arm.toml` into `dir` for the emulated modules on `bus`,
+/// sped up ([`FAST_VELOCITY`]); `table` replaces the safety envelope's table.
+pub fn write_fast_arm_configs(dir: &Path, bus: &str, table: Option<([f64; 2], [f64; 2])>) {
+    let mut sim = schunk::emulator::config::SimConfig {
+        bus: bus.into(),
+        ..Default::default()
+    };
+    for m in &mut sim.modules {
+        if m.name.starts_with("arm_") {
+            m.max_velocity = FAST_VELOCITY as f32;
+            m.max_acceleration = FAST_ACCELERATION as f32;
+        }
+    }
+    std::fs::write(dir.join("schunk-sim.toml"), toml::to_string(&sim).unwrap()).unwrap();
+    let mut arm = arm::config::ArmConfig::default();
+    arm.bus.bus = bus.into();
+    for j in &mut arm.kinematics.joints {
+        j.max_velocity_rad_s = FAST_VELOCITY;
+        j.max_acceleration_rad_s2 = FAST_ACCELERATION;
+    }
+    arm.motion.linear_speed_m_s = 0.25;
+    arm.motion.linear_acceleration_m_s2 = 1.0;
+    arm.motion.angular_speed_rad_s = 1.5;
+    arm.motion.angular_acceleration_rad_s2 = 4.0;
+    arm.motion.gripper_speed_m_s = 0.08;
+    arm.motion.gripper_close_speed_m_s = 0.03;
+    // The tests share the machine with others: the emulator may lag more than a drive would.
+    arm.motion.goal_time_s = 3.0;
+    if let Some((center, size)) = table {
+        arm.safety.table_center_m = center;
+        arm.safety.table_size_m = size;
+    }
+    std::fs::write(dir.join("arm.toml"), toml::to_string(&arm).unwrap()).unwrap();
+}
+
+/// Processes (other than this one) whose command line contains every one of `parts`.
+pub fn pids_with(parts: &[&str]) -> Vec<i32> {
+    let me = std::process::id() as i32;
+    let Ok(entries) = std::fs::read_dir("/proc") else {
+        return Vec::new();
+    };
+    entries
+        .filter_map(|e| e.ok()?.file_name().to_str()?.parse::<i32>().ok())
+        .filter(|&pid| pid != me)
+        .filter(|pid| {
+            std::fs::read(format!("/proc/{pid}/cmdline")).is_ok_and(|c| {
+                let line = String::from_utf8_lossy(&c).replace('\0', " ");
+                parts.iter().all(|p| line.contains(p))
+            })
+        })
+        .collect()
+}
+
+/// Runs `autodidact args…` to completion (at most 300 s), its output through files in a
+/// scratch folder of its own (tests run in parallel).
+pub fn run_autodidact(args: &[&str]) -> std::process::Output {
+    use std::sync::atomic::{AtomicUsize, Ordering};
+    static CALLS: AtomicUsize = AtomicUsize::new(0);
+    let call = CALLS.fetch_add(1, Ordering::Relaxed);
+    let scratch = TempDir::new(&format!("autodidact_call_{call}"));
+    let (out, err) = (scratch.path().join("stdout"), scratch.path().join("stderr"));
+    let mut child = ChildGuard::spawn(
+        "autodidact",
+        Command::new(bin("autodidact"))
+            .args(args)
+            .stdout(std::fs::File::create(&out).expect("stdout file"))
+            .stderr(std::fs::File::create(&err).expect("stderr file")),
+    )
+    .expect("start autodidact");
+    let status = child
+        .wait_timeout(Duration::from_secs(300))
+        .unwrap_or_else(|| panic!("autodidact {args:?} did not finish in 300 s"));
+    std::process::Output {
+        status,
+        stdout: std::fs::read(&out).expect("stdout"),
+        stderr: std::fs::read(&err).expect("stderr"),
+    }
+}
+
+/// [`run_autodidact`], which must succeed and print one JSON value.
+pub fn autodidact_json(args: &[&str]) -> serde_json::Value {
+    let o = run_autodidact(args);
+    assert!(
+        o.status.success(),
+        "{args:?}: {}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    let text = String::from_utf8_lossy(&o.stdout);
+    serde_json::from_str(&text).unwrap_or_else(|e| panic!("{e}: {text}"))
+}

@@ -7,8 +7,11 @@ use std::time::{Duration, Instant};
 
 use capture::sim_source::WorldDriver;
 use kinematics::ArmModel;
+use nalgebra::{Translation3, UnitQuaternion, Vector3};
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
 use shared_types::msg::modules::{FaultCommand, FaultKind, ModuleStates};
-use sim::world::{ArmFollower, FollowEvent, World};
+use sim::world::{ArmFollower, FollowEvent, Posture, Release, World};
 use tracing::{info, warn};
 
 use transport::{MessagePublisher, MessageSubscriber, Transport, TransportError};
@@ -23,6 +26,9 @@ pub struct ArmWorldDriver {
     gripper_node: u32,
     next_try: Instant,
     warned: bool,
+    /// `[sim] release_turn_noise_deg`, in rad, and its random stream.
+    release_noise_rad: f32,
+    rng: ChaCha8Rng,
 }
 
 impl ArmWorldDriver {
@@ -31,6 +37,8 @@ impl ArmWorldDriver {
         model: ArmModel,
         modules_service: &str,
         faults_service: &str,
+        release_turn_noise_deg: f64,
+        seed: u64,
     ) -> Self {
         Self {
             transport,
@@ -42,6 +50,30 @@ impl ArmWorldDriver {
             gripper_node: 0,
             next_try: Instant::now(),
             warned: false,
+            release_noise_rad: release_turn_noise_deg.to_radians() as f32,
+            rng: ChaCha8Rng::seed_from_u64(seed),
+        }
+    }
+
+    /// The object turns about its own vertical by a random angle as the jaws open.
+    fn slip(&mut self, world: &mut World, object: usize) {
+        if self.release_noise_rad <= 0.0 {
+            return;
+        }
+        let Some(pose) = world.object_pose(object) else {
+            return;
+        };
+        let angle = self
+            .rng
+            .random_range(-self.release_noise_rad..=self.release_noise_rad);
+        let about = Translation3::from(pose.translation.vector);
+        let turned = about
+            * UnitQuaternion::from_axis_angle(&Vector3::z_axis(), angle)
+            * about.inverse()
+            * pose;
+        match world.set_object_pose(object, turned) {
+            Ok(()) => info!(object, turn_deg = angle.to_degrees(), "slipped on release"),
+            Err(e) => warn!("cannot turn the released object: {e}"),
         }
     }
 
@@ -127,6 +159,17 @@ impl WorldDriver for ArmWorldDriver {
                 Ok(Some(FollowEvent::Released(r))) => {
                     info!("released: {r:?}");
                     self.obstacle(-1.0);
+                    // Put down (or let go just above the table): it stands where it was
+                    // held, up to the slip.
+                    if let Release::Placed { object }
+                    | Release::Fell {
+                        object,
+                        posture: Posture::Upright,
+                        ..
+                    } = r
+                    {
+                        self.slip(world, object);
+                    }
                 }
                 Ok(None) => {}
                 Err(e) if !self.warned => {

@@ -166,6 +166,8 @@ fn open_source(
                     model,
                     &cfg.sim.arm_modules_service,
                     &cfg.sim.schunk_faults_service,
+                    cfg.sim.release_turn_noise_deg,
+                    cfg.sim.seed.unwrap_or(1),
                 )));
             }
             Box::new(sim)

@@ -1,6 +1,7 @@
 //! Reconstruction, registration part (thesis 1.2.4–1.2.5): the n views of an object that a
 //! fixed camera saw while the arm turned the object between them, registered into the
-//! first view's frame and merged into one cloud. Logic only: no IPC, no config loading.
+//! first view's frame and merged into one cloud, and a complete session folder turned into a
+//! model folder. Logic only: the IPC is the binary's (`src/main.rs`).
 //!
 //! | module | thesis | job |
 //! |---|---|---|
@@ -10,6 +11,9 @@
 //! | [`merge`] | — | voxel grid, statistical and radius outlier removal |
 //! | [`register()`] | 1.2.5–1.2.6 | the chain, with per-view quality and step times |
 //! | [`config`] | — | the `[registration]` table |
+//! | [`session_job`] | 1.2.4–1.2.6 | a session folder (the view store's manifest and PCDs) → a model folder: mesh, merged cloud, record |
+//! | [`support`] | — | the strip perception cut off above the table, continued down to it before meshing |
+//! | [`service_config`] | — | `config/reconstruct.toml`: `[registration]` and `[mesh]` |
 //!
 //! ```no_run
 //! use nalgebra::Point3;
@@ -130,6 +134,9 @@ mod kdtree;
 pub mod merge;
 pub mod refine;
 pub mod register;
+pub mod service_config;
+pub mod session_job;
+pub mod support;
 pub mod thesis;
 pub mod view;
 

@@ -973,10 +973,29 @@ pub fn refine(
 ) -> (Vec<Isometry3<f64>>, AxisFit, Vec<Option<ViewRefinement>>) {
     let n = surfaces.len();
     let fit = fit_axis(surfaces, p_rot, angles, axis, config);
-    let mut poses: Vec<Isometry3<f64>> = (0..n).map(|k| fit.pose(k, axis)).collect();
+    let starts: Vec<Isometry3<f64>> = (0..n).map(|k| fit.pose(k, axis)).collect();
+    let (poses, reports) = refine_views(surfaces, starts, None, axis, config);
+    (poses, fit, reports)
+}
+
+/// Stage 2 alone: every view against the growing model, from `poses` (view → view 0).
+/// What [`refine`] does after the axis fit, and what a registration does from the arm's
+/// motions (turns about a different vertical at every re-grasp, which no single axis
+/// describes). With `steps` (view k → view k − 1, the arm's turn), view k starts from view
+/// k − 1's registered pose and its step, so an error of one turn (the object slipped on
+/// release) is not carried into the next. Returns the poses and, for views 1…, what was
+/// done.
+pub fn refine_views(
+    surfaces: &[Surface],
+    mut poses: Vec<Isometry3<f64>>,
+    steps: Option<&[Isometry3<f64>]>,
+    axis: &Unit<Vector3<f64>>,
+    config: &RefineConfig,
+) -> (Vec<Isometry3<f64>>, Vec<Option<ViewRefinement>>) {
+    let n = surfaces.len();
     let mut reports = vec![None; n];
-    if config.constrained_iterations == 0 && config.full_iterations == 0 {
-        return (poses, fit, reports);
+    if n < 2 || (config.constrained_iterations == 0 && config.full_iterations == 0) {
+        return (poses, reports);
     }
     let moved: Vec<Surface> = surfaces
         .iter()
@@ -986,6 +1005,9 @@ pub fn refine(
     let mut model = Model::new(moved[0].clone());
     let dist = config.min_correspondence_m;
     for k in 1..n {
+        if let Some(step) = steps.and_then(|s| s.get(k)) {
+            poses[k] = poses[k - 1] * step;
+        }
         let source = surfaces[k].subsample(config.max_source_points);
         let (candidate, constrained, full, full_kept, failed) =
             register_view(&source, &model, poses[k], axis, config);
@@ -1021,7 +1043,7 @@ pub fn refine(
             model.extend(&surfaces[k].transformed(&poses[k]));
         }
     }
-    (poses, fit, reports)
+    (poses, reports)
 }
 
 /// Leave-one-out quality of `poses`: each view (at most

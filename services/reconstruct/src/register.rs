@@ -6,7 +6,9 @@ use nalgebra::{Isometry3, Point3};
 
 use crate::geometry::{twist_angle, wrap_angle};
 use crate::merge::{merge_points, voxel_downsample};
-use crate::refine::{AxisFit, Surface, ViewRefinement, estimate_normals, leave_one_out, refine};
+use crate::refine::{
+    AxisFit, Surface, ViewRefinement, estimate_normals, leave_one_out, refine, refine_views,
+};
 use crate::thesis::{AxisSearch, search_rotation_point, thesis_poses};
 use crate::view::check_views;
 use crate::{Axis, RegistrationConfig, RegistrationError, View};
@@ -77,6 +79,18 @@ pub struct Registration {
     pub timings: Timings,
 }
 
+/// Each view's pose (view → first view) from the steps (view → previous view).
+fn compose(steps: &[Isometry3<f64>]) -> Vec<Isometry3<f64>> {
+    let mut pose = Isometry3::identity();
+    steps
+        .iter()
+        .map(|s| {
+            pose *= s;
+            pose
+        })
+        .collect()
+}
+
 /// Registers `views` (all in one fixed frame, the object turned between them) seen by a
 /// camera at `camera` in that frame: thesis 1.2.5, then the refinement when
 /// `config.refine.enabled`, then the merge.
@@ -131,7 +145,29 @@ pub fn register(
             )
         })
         .collect();
-    let (poses, axis_fit, reports) = if config.refine.enabled {
+    // The arm's steps, when every view after the first has one.
+    let arm_steps: Option<Vec<Isometry3<f64>>> = views
+        .iter()
+        .enumerate()
+        .map(|(k, v)| match k {
+            0 => Some(Isometry3::identity()),
+            _ => v.step_from_previous,
+        })
+        .collect();
+    let (poses, axis_fit, reports) = if let Some(steps) = &arm_steps {
+        if config.refine.enabled {
+            let (poses, reports) = refine_views(
+                &surfaces,
+                compose(steps),
+                Some(steps),
+                &axis,
+                &config.refine,
+            );
+            (poses, None, reports)
+        } else {
+            (compose(steps), None, vec![None; views.len()])
+        }
+    } else if config.refine.enabled {
         let relative: Vec<f64> = angles.iter().map(|a| a - angles[0]).collect();
         let (poses, fit, reports) =
             refine(&surfaces, &search.p_rot, &relative, &axis, &config.refine);

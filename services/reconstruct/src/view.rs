@@ -1,6 +1,6 @@
 //! The input: one partial view per turn of the object, and the checks it must pass.
 
-use nalgebra::Point3;
+use nalgebra::{Isometry3, Point3};
 
 use crate::RegistrationError;
 
@@ -19,6 +19,12 @@ pub struct View {
     /// Nominal rotation of the object relative to the first view (rad, right-handed about
     /// the configured axis), as the arm reports it; the first view normally 0.
     pub angle_rad: f64,
+    /// The arm's turn since the previous view, as the map of this view's points into the
+    /// previous view's frame (the inverse of the turn about the vertical through that turn's
+    /// grasp). When every view but the first has one, the registration starts each view
+    /// from the previous view's registered pose and this step, instead of the thesis' single
+    /// axis: every re-grasp turns the object about another vertical.
+    pub step_from_previous: Option<Isometry3<f64>>,
 }
 
 impl View {
@@ -28,7 +34,14 @@ impl View {
             points,
             low_res: None,
             angle_rad,
+            step_from_previous: None,
         }
+    }
+
+    /// Adds the arm's step from the previous view (this view → previous view).
+    pub fn with_step_from_previous(mut self, step: Isometry3<f64>) -> Self {
+        self.step_from_previous = Some(step);
+        self
     }
 
     /// Adds the low-resolution cloud.

@@ -78,6 +78,10 @@ pub enum Event {
     ArmDone,
     /// The arm's goal failed without a fault (stopped, nothing grasped, a step failed).
     ArmFailed,
+    /// The arm refused the goal before moving (the grasp is out of reach, a joint limit or a
+    /// singularity on the way): nothing happened, wait for another grasp. The wiring turns
+    /// repeated refusals into `ArmFailed`.
+    GoalRefused,
     /// The arm reports a fault or an emergency stop.
     ArmFault,
     /// The arm is out of fault (reset by an operator or by the supervisor's retry).
@@ -103,11 +107,12 @@ pub enum Event {
 }
 
 impl Event {
-    pub const ALL: [Event; 15] = [
+    pub const ALL: [Event; 16] = [
         Event::GraspReady,
         Event::NoGrasp,
         Event::ArmDone,
         Event::ArmFailed,
+        Event::GoalRefused,
         Event::ArmFault,
         Event::ArmRecovered,
         Event::GraspSlipped,
@@ -226,6 +231,13 @@ pub const TRANSITIONS: &[Transition] = &[
         Guard::NoRetriesLeft,
         S::WaitObject,
         &[RetireObject, SendArmHome, EndTimeline],
+    ),
+    t(
+        S::FirstManipulation,
+        E::GoalRefused,
+        Guard::Always,
+        S::WaitObject,
+        &[],
     ),
     t(
         S::FirstManipulation,
@@ -375,6 +387,13 @@ pub const TRANSITIONS: &[Transition] = &[
         &[],
     ),
     t(S::Manipulating, E::Timeout, Guard::Always, S::ArmFault, &[]),
+    t(
+        S::Manipulating,
+        E::GoalRefused,
+        Guard::Always,
+        S::AwaitGrasp,
+        &[],
+    ),
     // Reconstruction, then a new timeline.
     t(
         S::Reconstructing,
@@ -628,6 +647,19 @@ mod tests {
     }
 
     #[test]
+    fn a_refused_goal_waits_for_another_grasp_without_spending_a_retry() {
+        let mut m = Machine::new(4, 2);
+        m.handle(E::GraspReady).unwrap();
+        let s = m.handle(E::GoalRefused).unwrap();
+        assert_eq!((s.to, s.actions.as_slice()), (S::WaitObject, &[][..]));
+        let mut m = Machine::resumed(4, 2, 2);
+        m.handle(E::GraspReady).unwrap();
+        let s = m.handle(E::GoalRefused).unwrap();
+        assert_eq!((s.to, s.actions.as_slice()), (S::AwaitGrasp, &[][..]));
+        assert_eq!((m.views_stored(), m.retries), (2, 0));
+    }
+
+    #[test]
     fn faults_losses_and_timeouts_have_a_way_out_of_every_state() {
         // Every state has a row for the failures that can reach it, and ArmFault leads out.
         for state in State::ALL {
@@ -635,6 +667,7 @@ mod tests {
                 S::WaitObject => &[E::NoGrasp, E::ArmFault],
                 S::FirstManipulation | S::Manipulating => &[
                     E::ArmFailed,
+                    E::GoalRefused,
                     E::GraspSlipped,
                     E::ArmFault,
                     E::PeerDied,

@@ -13,10 +13,14 @@ use shared_types::clock::monotonic_ns;
 use shared_types::msg::FixedText;
 use shared_types::msg::arm::{ArmCommand, ArmGoal, ArmGoalReply, ArmState, Heartbeat};
 use shared_types::msg::grasp::{GraspResult, GraspVerdict};
+use shared_types::msg::reconstruct::{
+    ReconstructPhase, ReconstructReply, ReconstructRequest, ReconstructStatus,
+};
 use shared_types::msg::supervisor::{SupervisorPhase, SupervisorState};
 use shared_types::msg::tracked::{TrackStatus, TrackedHeader};
 use shared_types::services::{
-    ARM_GOAL, ARM_HEARTBEAT, ARM_STATE, GRASP_POSE, PERCEPTION_TRACKED, SUPERVISOR_STATE,
+    ARM_GOAL, ARM_HEARTBEAT, ARM_STATE, GRASP_POSE, PERCEPTION_TRACKED, RECONSTRUCT_REQUEST,
+    RECONSTRUCT_STATUS, SUPERVISOR_STATE,
 };
 use supervisor::config::SupervisorConfig;
 use supervisor::machine::{Action, Event, Machine, State};
@@ -53,9 +57,13 @@ struct Latest {
     centroid: [f32; 3],
     sensor_position: [f64; 3],
     cloud_sequence: u64,
+    table_plane: [f32; 4],
     full: Vec<PointXYZRGB>,
     low: Vec<PointXYZRGB>,
 }
+
+/// Motion goals the arm may refuse in a row before the attempt counts as failed.
+const MAX_REFUSED_GOALS: u32 = 10;
 
 /// Retired objects are ignored within this distance of where they were (m).
 const RETIRED_RADIUS_M: f32 = 0.05;
@@ -72,9 +80,23 @@ fn phase_of(s: State) -> SupervisorPhase {
     }
 }
 
+/// The reconstruction asked for the current session.
+struct ReconstructJob {
+    request_id: u64,
+    accepted: bool,
+    last_try: Instant,
+}
+
+/// How often an unanswered reconstruction request is sent again.
+const RECONSTRUCT_RETRY: Duration = Duration::from_secs(5);
+
 struct Wiring {
     cfg: SupervisorConfig,
     goals: RequestClient<ArmGoal, ArmGoalReply>,
+    reconstruct: RequestClient<ReconstructRequest, ReconstructReply>,
+    /// Opened once the reconstruction process has created the service.
+    reconstruct_status: Option<MessageSubscriber<ReconstructStatus>>,
+    job: Option<ReconstructJob>,
     machine: Machine,
     observer: Observer,
     session: Option<Session>,
@@ -84,6 +106,8 @@ struct Wiring {
     last_error: String,
     /// Events to feed before the next observation (a refused goal, a stored view).
     pending: Vec<Event>,
+    /// Motion goals refused in a row (reset when one is accepted).
+    refused_goals: u32,
 }
 
 impl Wiring {
@@ -95,6 +119,8 @@ impl Wiring {
             && let Err(e) = session.set_pending_goal(Some(PendingGoal {
                 goal_id: self.next_goal,
                 command: command.name().into(),
+                turn_about_m: grasp.map(|g| g.tcp_position_m.map(f64::from)),
+                angle_rad: self.machine.rotation_rad(),
             }))
         {
             self.last_error = e.to_string();
@@ -126,13 +152,25 @@ impl Wiring {
             Ok(r) => {
                 self.last_error = format!("arm refused {}: {}", command.name(), r.reason.as_str());
                 warn!("{}", self.last_error);
+                self.forget_pending_goal();
                 false
             }
             Err(e) => {
                 self.last_error = format!("arm/goal: {e}");
                 warn!("{}", self.last_error);
+                self.forget_pending_goal();
                 false
             }
+        }
+    }
+
+    /// The write-ahead goal was not taken: a restart must not wait for it.
+    fn forget_pending_goal(&mut self) {
+        if let Some(s) = &mut self.session
+            && s.manifest().pending_goal.is_some()
+            && let Err(e) = s.set_pending_goal(None)
+        {
+            error!("{e}");
         }
     }
 
@@ -187,6 +225,9 @@ impl Wiring {
                     phase: a.phase().map_or("unknown", |p| p.name()).into(),
                 })
                 .unwrap_or_default(),
+            turn: None,
+            // All zero: perception found no table.
+            table_plane: (l.table_plane[2] > 0.0).then_some(l.table_plane),
         };
         let full = PointCloud::unorganized(l.full.clone());
         let low = PointCloud::unorganized(l.low.clone());
@@ -209,6 +250,109 @@ impl Wiring {
         }
     }
 
+    /// Asks the reconstruction process for the current session's model (again, when the
+    /// last request went unanswered).
+    fn request_reconstruction(&mut self) {
+        let Some(session) = &self.session else {
+            self.last_error = "no session to reconstruct".into();
+            self.pending.push(Event::ReconstructFailed);
+            return;
+        };
+        let dir = std::fs::canonicalize(session.dir()).unwrap_or_else(|_| session.dir().into());
+        let request_id = match &self.job {
+            Some(j) => j.request_id,
+            None => {
+                self.next_goal += 1;
+                self.next_goal
+            }
+        };
+        self.job = Some(ReconstructJob {
+            request_id,
+            accepted: false,
+            last_try: Instant::now(),
+        });
+        let (text, cut) = FixedText::new(&dir.display().to_string());
+        if cut {
+            self.last_error = format!("{}: path too long for a request", dir.display());
+            error!("{}", self.last_error);
+            self.pending.push(Event::ReconstructFailed);
+            return;
+        }
+        let request = ReconstructRequest {
+            request_id,
+            session_dir: text,
+        };
+        match self.reconstruct.request(request, Duration::from_secs(1)) {
+            Ok(r) if r.accepted == 1 => {
+                info!(request = request_id, session = %dir.display(), "reconstruction accepted");
+                if let Some(j) = &mut self.job {
+                    j.accepted = true;
+                }
+            }
+            Ok(r) => {
+                self.last_error = format!("reconstruction refused: {}", r.reason.as_str());
+                warn!("{}", self.last_error);
+                self.pending.push(Event::ReconstructFailed);
+            }
+            Err(e) => warn!("{RECONSTRUCT_REQUEST}: {e} (asking again)"),
+        }
+    }
+
+    /// The job's outcome from `reconstruct/status`, once it is there.
+    fn watch_reconstruction(&mut self, transport: &Transport) -> Result<(), MainError> {
+        let Some(job) = &self.job else { return Ok(()) };
+        if !job.accepted {
+            if job.last_try.elapsed() >= RECONSTRUCT_RETRY {
+                self.request_reconstruction();
+            }
+            return Ok(());
+        }
+        if self.reconstruct_status.is_none() {
+            self.reconstruct_status =
+                MessageSubscriber::new(transport, RECONSTRUCT_STATUS, Duration::ZERO).ok();
+        }
+        let Some(sub) = &self.reconstruct_status else {
+            return Ok(());
+        };
+        let id = job.request_id;
+        let mut outcome = None;
+        while let Some(m) = sub.try_recv()? {
+            let s = m.message;
+            if s.request_id == id
+                && matches!(
+                    s.phase(),
+                    Some(ReconstructPhase::Done | ReconstructPhase::Failed)
+                )
+            {
+                outcome = Some(s);
+            }
+        }
+        let Some(s) = outcome else { return Ok(()) };
+        self.job = None;
+        let session = self.session.as_mut();
+        if s.phase() == Some(ReconstructPhase::Done) {
+            let model = s.model_dir.as_str().into_owned();
+            info!(model = %model, "model built: {}", s.message.as_str());
+            if let Some(session) = session
+                && let Err(e) = session.close(SessionState::Reconstructed, &model)
+            {
+                error!("{e}");
+            }
+            self.last_error.clear();
+            self.pending.push(Event::Reconstructed);
+        } else {
+            self.last_error = format!("reconstruction failed: {}", s.message.as_str());
+            error!("{}", self.last_error);
+            if let Some(session) = session
+                && let Err(e) = session.close(SessionState::Abandoned, &self.last_error)
+            {
+                error!("{e}");
+            }
+            self.pending.push(Event::ReconstructFailed);
+        }
+        Ok(())
+    }
+
     fn end_timeline(&mut self) {
         if let Some(mut s) = self.session.take() {
             let state = s.manifest().state;
@@ -225,6 +369,7 @@ impl Wiring {
             info!(session = %s.dir().display(), state = s.manifest().state.name(), "timeline ended");
         }
         self.timeline += 1;
+        self.job = None;
         self.observer = Observer::default();
         self.machine = Machine::new(self.cfg.views, self.cfg.max_retries);
     }
@@ -241,6 +386,7 @@ fn run(args: Args) -> Result<(), MainError> {
     let mut heartbeat = MessagePublisher::<Heartbeat>::new(&transport, ARM_HEARTBEAT)?;
     let mut states = MessagePublisher::<SupervisorState>::new(&transport, SUPERVISOR_STATE)?;
     let goals = RequestClient::<ArmGoal, ArmGoalReply>::new(&transport, ARM_GOAL)?;
+    let reconstruct = RequestClient::new(&transport, RECONSTRUCT_REQUEST)?;
     let wait = Duration::from_secs(60);
     info!("waiting for perception, grasp and arm");
     let tracked = CloudSubscriber::<TrackedHeader>::new(&transport, PERCEPTION_TRACKED, wait)?;
@@ -283,6 +429,9 @@ fn run(args: Args) -> Result<(), MainError> {
     let mut w = Wiring {
         cfg,
         goals,
+        reconstruct,
+        reconstruct_status: None,
+        job: None,
         machine,
         observer: Observer::default(),
         session,
@@ -291,23 +440,43 @@ fn run(args: Args) -> Result<(), MainError> {
         retired: Vec::new(),
         last_error: String::new(),
         pending: Vec::new(),
+        refused_goals: 0,
     };
     w.observer.restart_wait(monotonic_ns());
+    let mut beats = 0;
+    let mut beat = |beats: &mut u64| {
+        *beats += 1;
+        heartbeat.send(Heartbeat {
+            sequence: *beats,
+            stamp_ns: monotonic_ns(),
+            sender: FixedText::new("autodidact-supervisor").0,
+        })
+    };
+    if w.machine.state() != State::WaitObject {
+        // The arm refuses goals without a recent heartbeat: beat before the first one.
+        for _ in 0..3 {
+            beat(&mut beats)?;
+            std::thread::sleep(heartbeat_every.min(Duration::from_millis(100)));
+        }
+    }
     match (&resumed_goal, w.machine.state()) {
         // Resumed while the arm turned the object: wait for that goal.
         (Some(g), State::Manipulating) => w.observer.goal_id = Some(g.goal_id),
-        // Resumed between views: the arm may be anywhere; home first.
+        // Resumed between views (or with every view stored): the arm may be anywhere;
+        // home first.
         (_, s) if s != State::WaitObject => {
             w.send_goal(ArmCommand::GoIdle, None);
+            if s == State::Reconstructing {
+                w.request_reconstruction();
+            }
         }
         _ => {}
     }
     let mut latest: Option<Latest> = None;
     let mut grasp: Option<GraspResult> = None;
     let mut arm: Option<ArmState> = None;
-    let mut last_beat = Instant::now() - heartbeat_every;
+    let mut last_beat = Instant::now();
     let mut last_state = Instant::now() - Duration::from_secs(1);
-    let mut beats = 0;
     loop {
         if !transport.sleep(Duration::from_millis(10)) {
             w.end_timeline();
@@ -316,12 +485,7 @@ fn run(args: Args) -> Result<(), MainError> {
         }
         if last_beat.elapsed() >= heartbeat_every {
             last_beat = Instant::now();
-            beats += 1;
-            heartbeat.send(Heartbeat {
-                sequence: beats,
-                stamp_ns: monotonic_ns(),
-                sender: FixedText::new("autodidact-supervisor").0,
-            })?;
+            beat(&mut beats)?;
         }
         while let Some(s) = tracked.try_recv()? {
             let h = s.header();
@@ -341,6 +505,7 @@ fn run(args: Args) -> Result<(), MainError> {
                     centroid: h.object.centroid_m,
                     sensor_position: p.map(f64::from),
                     cloud_sequence: h.cloud.sequence,
+                    table_plane: h.table_plane,
                     full: full.to_vec(),
                     low: low.to_vec(),
                 });
@@ -353,6 +518,9 @@ fn run(args: Args) -> Result<(), MainError> {
         }
         if let Some(a) = arm_states.latest()? {
             arm = Some(a.message);
+        }
+        if w.machine.state() == State::Reconstructing {
+            w.watch_reconstruction(&transport)?;
         }
         // Grasps of retired objects do not start a timeline.
         let retired = latest.as_ref().is_some_and(|l| {
@@ -408,8 +576,18 @@ fn run(args: Args) -> Result<(), MainError> {
                     } else {
                         ArmCommand::Manipulate
                     };
-                    if !w.send_goal(command, grasp.as_ref()) {
-                        w.pending.push(Event::ArmFailed);
+                    if w.send_goal(command, grasp.as_ref()) {
+                        w.refused_goals = 0;
+                    } else {
+                        // Refused before anything moved: another grasp may do; many in a row
+                        // count as a failed attempt.
+                        w.refused_goals += 1;
+                        w.pending.push(if w.refused_goals >= MAX_REFUSED_GOALS {
+                            w.refused_goals = 0;
+                            Event::ArmFailed
+                        } else {
+                            Event::GoalRefused
+                        });
                     }
                 }
                 Action::StoreView => {
@@ -417,11 +595,13 @@ fn run(args: Args) -> Result<(), MainError> {
                     w.pending.push(e);
                 }
                 Action::StartReconstruction => {
-                    // The reconstruction process reads complete sessions; until it answers,
-                    // the state waits (and times out into a new timeline).
+                    // The reconstruction process reads the complete session folder; the
+                    // state waits for its status (and times out into a new timeline, the
+                    // session left complete for a later run).
                     if let Some(s) = &w.session {
                         info!(session = %s.dir().display(), "session complete: reconstruction requested");
                     }
+                    w.request_reconstruction();
                 }
                 Action::SendArmHome => {
                     w.send_goal(ArmCommand::GoIdle, None);

@@ -94,6 +94,18 @@ impl Observer {
         }
         match machine.state() {
             State::WaitObject | State::AwaitGrasp => {
+                // The arm is still on its way (home after a failed grasp, or after a
+                // restart): it would refuse a goal, and on the robot it hides the object.
+                // Only frames captured once it is done count.
+                if arm.is_some_and(|a| a.goal_status() == Some(StepStatus::Running)) {
+                    self.fresh_after_ns = self.fresh_after_ns.max(now_ns);
+                    if machine.state() == State::AwaitGrasp
+                        && self.timed_out(now_ns, limits.grasp_ns)
+                    {
+                        return Some(Event::Timeout);
+                    }
+                    return None;
+                }
                 let track_ok = |t: u32| self.track_id == 0 || t == self.track_id;
                 if let Some(g) = grasp
                     && g.capture_stamp_ns > self.fresh_after_ns
@@ -263,6 +275,33 @@ mod tests {
         assert_eq!(
             o.event(&m2, Some(&after), None, None, 202 * S, &limits()),
             Some(Event::FreshView)
+        );
+    }
+
+    #[test]
+    fn no_grasp_counts_while_the_arm_is_moving_nor_from_frames_before_it_stopped() {
+        let mut m = Machine::new(8, 2);
+        m.handle(Event::GraspReady).unwrap();
+        m.handle(Event::GraspSlipped).unwrap();
+        assert_eq!(m.state(), State::WaitObject, "a retry, the arm sent home");
+        let mut o = Observer::default();
+        o.restart_wait(100 * S);
+        let homing = arm(9, ArmPhase::Homing, StepStatus::Running, false);
+        let g = grasp(101 * S, GraspVerdict::Valid);
+        assert_eq!(
+            o.event(&m, None, Some(&g), Some(&homing), 102 * S, &limits()),
+            None
+        );
+        let idle = arm(9, ArmPhase::Idle, StepStatus::Done, false);
+        // Computed from a frame the camera took while the arm was still moving.
+        assert_eq!(
+            o.event(&m, None, Some(&g), Some(&idle), 103 * S, &limits()),
+            None
+        );
+        let fresh = grasp(103 * S, GraspVerdict::Valid);
+        assert_eq!(
+            o.event(&m, None, Some(&fresh), Some(&idle), 104 * S, &limits()),
+            Some(Event::GraspReady)
         );
     }
 

@@ -21,8 +21,11 @@ use std::path::{Path, PathBuf};
 
 use cloud_io::PointCloud;
 use cloud_io::pcd::Encoding;
-use serde::{Deserialize, Serialize};
 use thiserror::Error;
+
+pub use shared_types::session::{
+    ArmSnapshot, MANIFEST_FILE, Manifest, PendingGoal, SessionState, Turn, ViewEntry,
+};
 
 /// Why the store could not do what it was asked.
 #[derive(Debug, Error)]
@@ -53,92 +56,6 @@ pub enum StoreError {
 fn io(path: &Path, what: &'static str) -> impl FnOnce(std::io::Error) -> StoreError {
     let path = path.to_path_buf();
     move |source| StoreError::Io { path, what, source }
-}
-
-/// Where a session stands.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
-#[serde(rename_all = "snake_case")]
-pub enum SessionState {
-    /// Views are being collected.
-    Collecting,
-    /// n views stored; the reconstruction may run.
-    Complete,
-    /// The model was built (its folder in `model`).
-    Reconstructed,
-    /// Given up (`reason`).
-    Abandoned,
-}
-
-impl SessionState {
-    pub fn name(self) -> &'static str {
-        match self {
-            Self::Collecting => "collecting",
-            Self::Complete => "complete",
-            Self::Reconstructed => "reconstructed",
-            Self::Abandoned => "abandoned",
-        }
-    }
-}
-
-/// The arm when the view was taken.
-#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
-pub struct ArmSnapshot {
-    pub joints_rad: [f32; 7],
-    pub gripper_width_m: f32,
-    pub phase: String,
-}
-
-/// One stored view.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-pub struct ViewEntry {
-    /// 1-based.
-    pub index: u32,
-    /// The object's nominal rotation relative to view 1 (rad, right-handed about base z):
-    /// (index − 1) · 2π/n, as the arm turned it.
-    pub nominal_angle_rad: f64,
-    /// Capture stamp of the frame (monotonic ns) and its sequence on `camera/points`.
-    pub capture_stamp_ns: u64,
-    pub cloud_sequence: u64,
-    /// When the view was written (wall clock, ns since the Unix epoch).
-    pub stored_unix_ns: u64,
-    pub full: String,
-    pub low: String,
-    pub full_points: usize,
-    pub low_points: usize,
-    /// Centroid of the low-resolution cluster (base frame, m).
-    pub centroid_m: [f32; 3],
-    pub arm: ArmSnapshot,
-}
-
-/// `manifest.json`.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct Manifest {
-    pub session: String,
-    pub state: SessionState,
-    /// n of thesis 3.2.
-    pub views_total: u32,
-    /// The camera position in the base frame (for the registration's v_init, 1.2.5).
-    pub camera_position_m: [f64; 3],
-    pub track_id: u32,
-    pub views: Vec<ViewEntry>,
-    #[serde(default)]
-    pub reason: String,
-    /// The model folder once reconstructed.
-    #[serde(default)]
-    pub model: String,
-    /// The arm goal in flight (written before it is sent, cleared when the next view is
-    /// stored): a supervisor restarted meanwhile waits for it instead of turning the object
-    /// twice.
-    #[serde(default)]
-    pub pending_goal: Option<PendingGoal>,
-}
-
-/// An arm goal sent for this session.
-#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
-pub struct PendingGoal {
-    pub goal_id: u64,
-    pub command: String,
 }
 
 /// The clouds of one view.
@@ -217,7 +134,7 @@ impl Session {
 
     /// Opens an existing session folder.
     pub fn open(dir: &Path) -> Result<Self, StoreError> {
-        let path = dir.join("manifest.json");
+        let path = dir.join(MANIFEST_FILE);
         let text = fs::read_to_string(&path).map_err(io(&path, "read"))?;
         let manifest: Manifest =
             serde_json::from_str(&text).map_err(|e| StoreError::BadManifest {
@@ -238,7 +155,8 @@ impl Session {
         })
     }
 
-    /// The newest session of `root` still collecting views, to resume after a restart.
+    /// The newest session of `root` still collecting views, or complete and waiting for its
+    /// model, to resume after a restart.
     pub fn find_resumable(root: &Path) -> Result<Option<Self>, StoreError> {
         let sessions = root.join("sessions");
         let Ok(entries) = fs::read_dir(&sessions) else {
@@ -246,13 +164,16 @@ impl Session {
         };
         let mut dirs: Vec<PathBuf> = entries
             .filter_map(|e| e.ok().map(|e| e.path()))
-            .filter(|p| p.join("manifest.json").is_file())
+            .filter(|p| p.join(MANIFEST_FILE).is_file())
             .collect();
         // Session names start with a sortable timestamp: newest last.
         dirs.sort();
         for d in dirs.into_iter().rev() {
             let s = Self::open(&d)?;
-            if s.manifest.state == SessionState::Collecting {
+            if matches!(
+                s.manifest.state,
+                SessionState::Collecting | SessionState::Complete
+            ) {
                 return Ok(Some(s));
             }
         }
@@ -272,7 +193,7 @@ impl Session {
     }
 
     fn write_manifest(&self) -> Result<(), StoreError> {
-        let path = self.dir.join("manifest.json");
+        let path = self.dir.join(MANIFEST_FILE);
         let text =
             serde_json::to_string_pretty(&self.manifest).map_err(|e| StoreError::BadManifest {
                 path: path.clone(),
@@ -331,8 +252,19 @@ impl Session {
                 })
             })?;
         }
-        self.manifest.views.push(entry);
         let pending = self.manifest.pending_goal.take();
+        // The goal that turned the object since the last view is this view's turn.
+        if entry.turn.is_none()
+            && let Some(g) = &pending
+            && let Some(about_m) = g.turn_about_m
+        {
+            entry.turn = Some(Turn {
+                goal_id: g.goal_id,
+                about_m,
+                angle_rad: g.angle_rad,
+            });
+        }
+        self.manifest.views.push(entry);
         if self.views_stored() >= self.manifest.views_total {
             self.manifest.state = SessionState::Complete;
         }
@@ -411,6 +343,8 @@ mod tests {
             low_points: 0,
             centroid_m: [0.45, -0.2, 0.55],
             arm: ArmSnapshot::default(),
+            turn: None,
+            table_plane: Some([0.0, 0.0, 1.0, -0.5]),
         }
     }
 
@@ -432,6 +366,8 @@ mod tests {
         s.set_pending_goal(Some(PendingGoal {
             goal_id: 42,
             command: "manipulate".into(),
+            turn_about_m: Some([0.4, -0.2, 0.55]),
+            angle_rad: 0.5,
         }))
         .unwrap();
         // A crash between the PCDs and the manifest of view 3: stray PCDs, no entry.
@@ -469,8 +405,14 @@ mod tests {
             )
             .unwrap();
         }
+        // The pending manipulation became view 3's turn; view 4 had none.
+        let turn = s.manifest().views[2].turn.expect("view 3's turn");
+        assert_eq!((turn.goal_id, turn.about_m), (42, [0.4, -0.2, 0.55]));
+        assert_eq!(s.manifest().views[3].turn, None);
         assert_eq!(s.manifest().state, SessionState::Complete);
-        assert!(Session::find_resumable(&root).unwrap().is_none());
+        // Complete but without its model: resumed (to ask for the reconstruction).
+        let resumed = Session::find_resumable(&root).unwrap().expect("complete");
+        assert_eq!(resumed.manifest().state, SessionState::Complete);
         let again = Session::open(s.dir()).unwrap();
         assert_eq!(again.manifest().views.len(), 4);
         assert_eq!(again.manifest().views[3].full, "view_04_full.pcd");
@@ -486,6 +428,7 @@ mod tests {
         ));
         s.close(SessionState::Reconstructed, "models/track7")
             .unwrap();
+        assert!(Session::find_resumable(&root).unwrap().is_none());
         assert_eq!(
             Session::open(s.dir()).unwrap().manifest().model,
             "models/track7"

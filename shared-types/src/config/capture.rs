@@ -107,6 +107,10 @@ pub struct SimConfig {
     pub arm_modules_service: String,
     /// Where the jaws meet an object is sent to the emulator on this service.
     pub schunk_faults_service: String,
+    /// With `arm_config`: every object the gripper lets go of turns about its own vertical
+    /// by a random angle within ± this (deg), as a real object slips when the jaws open, so
+    /// the true turns differ from the nominal 2π/n the arm reports. Default 0 (exact).
+    pub release_turn_noise_deg: f64,
 }
 
 impl Default for SimConfig {
@@ -118,6 +122,7 @@ impl Default for SimConfig {
             arm_config: PathBuf::new(),
             arm_modules_service: crate::services::SIM_ARM_MODULES.to_string(),
             schunk_faults_service: crate::services::SIM_SCHUNK_FAULTS.to_string(),
+            release_turn_noise_deg: 0.0,
         }
     }
 }
@@ -186,6 +191,12 @@ impl Validate for CaptureConfig {
                 if self.sim.scene.as_os_str().is_empty() {
                     v.problem("scene", &self.sim.scene, "a scene file is required");
                 }
+                v.in_range(
+                    "release_turn_noise_deg",
+                    self.sim.release_turn_noise_deg,
+                    0.0,
+                    45.0,
+                );
             }),
         }
         v.section("extrinsics", |v| {

@@ -12,6 +12,7 @@ use crate::header::{CloudHeader, StageStamps};
 pub mod arm;
 pub mod grasp;
 pub mod modules;
+pub mod reconstruct;
 pub mod supervisor;
 pub mod tracked;
 pub mod truth;

@@ -43,6 +43,20 @@ impl SupervisorPhase {
         .into_iter()
         .find(|p| *p as u32 == raw)
     }
+
+    pub fn name(self) -> &'static str {
+        use SupervisorPhase::*;
+        match self {
+            WaitingForObject => "waiting_for_object",
+            WaitingForGrasp => "waiting_for_grasp",
+            Grasping => "grasping",
+            CapturingView => "capturing_view",
+            Manipulating => "manipulating",
+            Reconstructing => "reconstructing",
+            Fault => "fault",
+            Stopped => "stopped",
+        }
+    }
 }
 
 /// `supervisor/state`.

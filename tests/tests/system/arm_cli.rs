@@ -1,10 +1,6 @@
 //! `autodidact arm fk` / `arm ik`: the documented JSON, round trips, and refusals that name
 //! their reason.
 
-use std::process::{Command, Output};
-use std::sync::atomic::{AtomicUsize, Ordering};
-use std::time::Duration;
-
 use autodidact_tests::*;
 use nalgebra::{Isometry3, Point3, Translation3, UnitQuaternion};
 

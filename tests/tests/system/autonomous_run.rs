@@ -3,6 +3,9 @@
 //! supervisor grasps and turns the object n times, the reconstruction builds the model, and
 //! the mesh is checked against the scene's truth with `autodidact eval-mesh`.
 //!
+//! The object slips by up to ±5° about its vertical every time the arm lets go of it (`[sim]
+//! release_turn_noise_deg`), so the true turns are not the 45° the arm reports.
+//!
 //! On the way the supervisor is killed once (after view 1 is on disk): `run` must start it
 //! again and the new process must resume the session rather than begin another. After `run`
 //! returns no process of the system may be left.
@@ -29,7 +32,7 @@ fn setup(test: &str, scene: &Path) -> Setup {
     let prefix = unique_prefix(test);
     let d = dir.path();
     let capture = format!(
-        "backend = \"sim\"\nrate_hz = 10.0\n[sim]\nscene = {:?}\narm_config = {:?}\n",
+        "backend = \"sim\"\nrate_hz = 10.0\n[sim]\nscene = {:?}\narm_config = {:?}\nrelease_turn_noise_deg = 5.0\n",
         scene.display().to_string(),
         d.join("arm.toml").display().to_string()
     );
@@ -39,7 +42,7 @@ fn setup(test: &str, scene: &Path) -> Setup {
     std::fs::write(
         d.join("supervisor.toml"),
         format!(
-            "views = {VIEWS}\nlibrary = {:?}\n[timeouts]\ngrasp_s = 30.0\nretrack_s = 20.0\narm_goal_s = 60.0\nreconstruct_s = 120.0\n",
+            "views = {VIEWS}\nmax_retries = 3\nlibrary = {:?}\n[timeouts]\ngrasp_s = 30.0\nretrack_s = 20.0\narm_goal_s = 60.0\nreconstruct_s = 120.0\n",
             library.display().to_string()
         ),
     )
@@ -204,6 +207,21 @@ fn run_to_a_model(test: &str, scene: &Path, max_chamfer_mm: f64, min_fscore_5mm:
             .unwrap();
     assert_eq!(record["views"].as_array().unwrap().len(), VIEWS as usize);
     assert_eq!(record["mesh"]["watertight"], true, "{record}");
+    assert_eq!(record["start"], "arm turns", "{record}");
+    for (k, v) in record["views"].as_array().unwrap().iter().enumerate() {
+        let nominal = v["nominal_deg"].as_f64().unwrap();
+        assert!(
+            (nominal - k as f64 * 360.0 / f64::from(VIEWS)).abs() < 1e-6,
+            "{v}"
+        );
+    }
+    // Each view's registered turn against the simulator's (which slipped by up to ±5° at
+    // every release, up to 6° off the nominal in total in the runs seen).
+    let errors = model["truth"]["turn_error_deg"].as_array().unwrap();
+    assert_eq!(errors.len(), VIEWS as usize, "{model}");
+    for e in errors {
+        assert!(e.as_f64().unwrap().abs() < 4.0, "turn errors {errors:?}");
+    }
     for f in ["mesh.ply", "merged.pcd"] {
         assert!(model_dir.join(f).is_file(), "{f} missing");
     }

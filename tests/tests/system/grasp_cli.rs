@@ -2,8 +2,6 @@
 //! keys the issue names, real objects, and refusals.
 
 use std::path::Path;
-use std::process::{Command, Output};
-use std::time::Duration;
 
 use autodidact_tests::*;
 use shared_types::PointXYZRGB;

@@ -3,9 +3,6 @@
 //! the issue names; refusals with the file named.
 
 use std::path::Path;
-use std::process::{Command, Output};
-use std::sync::atomic::{AtomicUsize, Ordering};
-use std::time::Duration;
 
 use autodidact_tests::*;
 use cloud_io::TriangleMesh;
