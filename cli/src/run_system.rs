@@ -369,9 +369,13 @@ pub fn run_system(opts: &RunOptions) -> Result<RunSummary, String> {
     let transport_cfg = transport::load_config(&transport_file, opts.prefix.as_deref())
         .map_err(|e| e.to_string())?;
     let log_dir = (!cfg.run.log_dir.is_empty()).then(|| base.join(&cfg.run.log_dir));
-    if let Some(d) = &log_dir {
-        std::fs::create_dir_all(d).map_err(|e| format!("{}: {e}", d.display()))?;
-    }
+    let log_dir = match log_dir {
+        Some(d) => {
+            std::fs::create_dir_all(&d).map_err(|e| format!("{}: {e}", d.display()))?;
+            Some(std::fs::canonicalize(&d).unwrap_or(d))
+        }
+        None => None,
+    };
     let scene = scene_of(&cfg, &base);
     let out = Out { json: opts.json };
     let launch = Launch {

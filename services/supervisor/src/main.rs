@@ -146,6 +146,7 @@ impl Wiring {
                     command = command.name(),
                     "arm goal accepted"
                 );
+                self.last_error.clear();
                 self.observer.goal_id = Some(goal.goal_id);
                 true
             }
@@ -452,12 +453,11 @@ fn run(args: Args) -> Result<(), MainError> {
             sender: FixedText::new("autodidact-supervisor").0,
         })
     };
-    if w.machine.state() != State::WaitObject {
-        // The arm refuses goals without a recent heartbeat: beat before the first one.
-        for _ in 0..3 {
-            beat(&mut beats)?;
-            std::thread::sleep(heartbeat_every.min(Duration::from_millis(100)));
-        }
+    // The arm refuses goals without a recent heartbeat: beat before the first one (a fresh
+    // start can have a grasp within a frame, a resumed session sends the arm home at once).
+    for _ in 0..3 {
+        beat(&mut beats)?;
+        std::thread::sleep(heartbeat_every.min(Duration::from_millis(100)));
     }
     match (&resumed_goal, w.machine.state()) {
         // Resumed while the arm turned the object: wait for that goal.
