@@ -16,6 +16,7 @@ mod grasp_eval;
 mod inspect;
 mod latency_stats;
 mod mesh_cmd;
+mod pictures_cmd;
 mod reconstruct_cmd;
 mod register_cmd;
 mod run_config;
@@ -285,6 +286,12 @@ enum Cmd {
         #[command(subcommand)]
         arm: ArmCmd,
     },
+    /// Pictures (PNG) of each stage: a camera frame's raw cloud, clusters, tracked object and
+    /// grasp; a model's registered views and mesh.
+    Pictures {
+        #[command(subcommand)]
+        pictures: pictures_cmd::PicturesCmd,
+    },
 }
 
 #[derive(Debug, Subcommand)]
@@ -551,6 +558,10 @@ fn main() -> ExitCode {
 
 fn run(cli: Cli) -> Result<(), String> {
     match cli.command {
+        Cmd::Pictures { pictures } => {
+            println!("{}", pictures_cmd::run(pictures)?);
+            Ok(())
+        }
         Cmd::Run {
             config,
             target,

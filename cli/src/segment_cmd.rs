@@ -4,8 +4,10 @@
 //! point that is not part of an object (invalid, table, wall, outlier, too small), 1..k for
 //! the k objects, largest first.
 
+use std::borrow::Cow;
 use std::path::Path;
 
+use nalgebra::{Isometry3, Quaternion, Translation3, UnitQuaternion};
 use perception::config::PerceptionConfig;
 use perception::pipeline::{FrameInput, InputFrame, Object, Perception, StageTimes};
 use serde::Serialize;
@@ -38,6 +40,55 @@ struct Report<'a> {
     times_ms: StageTimes,
 }
 
+/// IN's points as the perception chain takes them, the frame they are in, and the sensor's
+/// pose in that frame: camera-frame input is moved into the base frame when the config has
+/// extrinsics; base-frame input has the sensor at its VIEWPOINT.
+pub fn perception_input<'a>(
+    cloud: &'a cloud_io::PointCloud,
+    config: &PerceptionConfig,
+    frame: FrameChoice,
+) -> (Cow<'a, [PointXYZRGB]>, InputFrame, Isometry3<f32>) {
+    let in_camera = match frame {
+        FrameChoice::Camera => true,
+        FrameChoice::Base => false,
+        FrameChoice::Auto => cloud.viewpoint == cloud_io::Viewpoint::IDENTITY,
+    };
+    match (&config.extrinsics, in_camera) {
+        (Some(e), true) => {
+            let iso = e.pose().to_isometry();
+            let moved = cloud
+                .points
+                .iter()
+                .map(|p| {
+                    if p.is_finite() {
+                        let q = iso * nalgebra::Point3::new(p.x, p.y, p.z);
+                        PointXYZRGB::new(q.x, q.y, q.z, p.rgb)
+                    } else {
+                        *p
+                    }
+                })
+                .collect();
+            (Cow::Owned(moved), InputFrame::Base, iso)
+        }
+        (None, true) => (
+            Cow::Borrowed(&cloud.points[..]),
+            InputFrame::Camera,
+            Isometry3::identity(),
+        ),
+        (_, false) => {
+            let v = cloud.viewpoint;
+            let [w, i, j, k] = v.quaternion;
+            let q = UnitQuaternion::from_quaternion(Quaternion::new(w, i, j, k));
+            let t = Translation3::new(v.translation[0], v.translation[1], v.translation[2]);
+            (
+                Cow::Borrowed(&cloud.points[..]),
+                InputFrame::Base,
+                Isometry3::from_parts(t, q),
+            )
+        }
+    }
+}
+
 /// Runs the chain on `input`, writes `output`; returns the JSON report or a text summary.
 pub fn segment(
     input: &Path,
@@ -51,38 +102,11 @@ pub fn segment(
         None => PerceptionConfig::default(),
     };
     let mut cloud = cloud_io::read_cloud(input).map_err(|e| e.to_string())?;
-    let identity_viewpoint = cloud.viewpoint == cloud_io::Viewpoint::IDENTITY;
-    let in_camera = match frame {
-        FrameChoice::Camera => true,
-        FrameChoice::Base => false,
-        FrameChoice::Auto => identity_viewpoint,
-    };
-    // With configured extrinsics, camera-frame input is moved into the base frame first.
-    let base_points: Vec<PointXYZRGB>;
-    let (points, frame_used): (&[PointXYZRGB], InputFrame) = match (&config.extrinsics, in_camera) {
-        (Some(e), true) => {
-            let iso = e.pose().to_isometry();
-            base_points = cloud
-                .points
-                .iter()
-                .map(|p| {
-                    if p.is_finite() {
-                        let q = iso * nalgebra::Point3::new(p.x, p.y, p.z);
-                        PointXYZRGB::new(q.x, q.y, q.z, p.rgb)
-                    } else {
-                        *p
-                    }
-                })
-                .collect();
-            (&base_points, InputFrame::Base)
-        }
-        (None, true) => (&cloud.points, InputFrame::Camera),
-        (_, false) => (&cloud.points, InputFrame::Base),
-    };
+    let (points, frame_used, _) = perception_input(&cloud, &config, frame);
     let mut perception = Perception::new(config);
     let result = perception
         .segment(&FrameInput {
-            points,
+            points: &points,
             width: cloud.width,
             height: cloud.height,
             frame: frame_used,

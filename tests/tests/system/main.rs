@@ -13,6 +13,7 @@ mod grasp_real_objects;
 mod grasp_service;
 mod mesh_cli;
 mod perception_service;
+mod pictures;
 mod register_cli;
 mod repository;
 mod schunk_sim;
