@@ -114,3 +114,63 @@ pub fn read(path: &Path) -> Result<Decoded, RenderError> {
         text,
     })
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::{Layout, Scene, View, render};
+    use nalgebra::Point3;
+
+    fn picture() -> Image {
+        let mut scene = Scene::new();
+        scene.add_points(
+            (0..50).map(|i| {
+                let t = i as f32 / 49.0;
+                (Point3::new(t, t * t, 0.0), crate::colour::ramp(t))
+            }),
+            3,
+        );
+        render(&scene, &View::Top, &Layout::new(200, 120, "round trip")).0
+    }
+
+    #[test]
+    fn a_png_decodes_back_to_the_same_pixels_and_text() {
+        let image = picture();
+        let path = std::env::temp_dir().join(format!("render_png_{}.png", std::process::id()));
+        let bytes = write(
+            &path,
+            &image,
+            &[("Title", "round trip"), ("Description", "x ° y")],
+        )
+        .unwrap();
+        assert_eq!(bytes, std::fs::metadata(&path).unwrap().len());
+        let back = read(&path).unwrap();
+        assert_eq!((back.image.width, back.image.height), (200, 120));
+        assert_eq!(back.image, image);
+        assert_eq!(back.text[0], ("Title".into(), "round trip".into()));
+        assert_eq!(back.text[1].1, "x ° y", "Latin-1 survives");
+        std::fs::remove_file(&path).unwrap();
+    }
+
+    #[test]
+    fn the_same_picture_gives_the_same_bytes() {
+        let a = encode(&picture(), &[("Title", "t")]).unwrap();
+        let b = encode(&picture(), &[("Title", "t")]).unwrap();
+        assert_eq!(a, b);
+        let c = encode(&picture(), &[("Title", "u")]).unwrap();
+        assert_ne!(a, c);
+    }
+
+    #[test]
+    fn unreadable_files_are_named() {
+        let path = std::env::temp_dir().join(format!("render_bad_{}.png", std::process::id()));
+        std::fs::write(&path, b"not a png").unwrap();
+        let e = read(&path).unwrap_err().to_string();
+        assert!(
+            e.contains(&path.display().to_string()) && e.contains("not a readable PNG"),
+            "{e}"
+        );
+        std::fs::remove_file(&path).unwrap();
+        assert!(read(&path).unwrap_err().to_string().contains("render_bad_"));
+    }
+}
