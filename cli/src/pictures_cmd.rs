@@ -30,6 +30,9 @@ pub const GRIPPER: Rgb = [200, 60, 200];
 const GRIPPER_EDGE: Rgb = [70, 20, 70];
 /// What dimmed points fade towards (the picture's background).
 const BACKGROUND: Rgb = [250, 250, 250];
+/// The dimmed frame around a highlighted object is drawn this much farther (m): the object's
+/// own raw points in it never cover the highlight.
+const CONTEXT_PUSH_BACK_M: f32 = 0.02;
 const TIP: Rgb = [20, 20, 20];
 const MESH: Rgb = [170, 185, 210];
 
@@ -313,7 +316,7 @@ fn frame_pictures(o: &FrameOptions<'_>) -> Result<String, String> {
     // Everything is drawn in the working frame (z up from the table).
     let to_working = result.working_to_input.inverse();
     let raw: Vec<Point3<f32>> = points.iter().map(|p| to_working * p3(p)).collect();
-    let sensor = sensor_pose(&(to_working * sensor_in_input));
+    let sensor = sensor_view(&(to_working * sensor_in_input), &raw);
     let view_for = |default: View| match o.view {
         Some("camera") => sensor,
         Some("iso") => View::Iso,
@@ -402,7 +405,6 @@ fn frame_pictures(o: &FrameOptions<'_>) -> Result<String, String> {
         let label = i + 1;
         let obj = &result.objects[i];
         let colour = label_colour(label as u32);
-        // Drawn first: on equal depth the crop keeps its pixel.
         scene.add_points(crop.iter().map(|p| (*p, colour)), splat + 1);
         let (lo, hi) = (Point3::from(obj.bbox_min_m), Point3::from(obj.bbox_max_m));
         let centre = nalgebra::center(&lo, &hi);
@@ -438,9 +440,10 @@ fn frame_pictures(o: &FrameOptions<'_>) -> Result<String, String> {
         layout = layout.caption("no object tracked: nothing to grasp");
     }
     let dimmed = |l: u16| mix(label_colour(u32::from(l)), BACKGROUND, 0.75);
-    scene.add_points(
+    scene.add_points_behind(
         raw.iter().zip(&labels).map(|(p, &l)| (*p, dimmed(l))),
         splat,
+        CONTEXT_PUSH_BACK_M,
     );
     layout = layout.legend_entry(dimmed(0), "rest of the frame");
     writer.write("3-tracked.png", &scene, &view_for(sensor), &layout)?;
@@ -483,12 +486,13 @@ fn frame_pictures(o: &FrameOptions<'_>) -> Result<String, String> {
                 && p.z >= floor
                 && p.z <= obj.bbox_max_m[2] + 0.05
         };
-        scene.add_points(
+        scene.add_points_behind(
             raw.iter()
                 .zip(&labels)
                 .filter(|(p, _)| near_object(p))
                 .map(|(p, &l)| (*p, dimmed(l))),
             2,
+            CONTEXT_PUSH_BACK_M,
         );
         layout = add_grasp(&mut scene, layout, &outcome, &solver, method.name());
         if let Some(g) = &outcome.grasp {
@@ -602,15 +606,27 @@ fn splat_size(n: usize) -> u8 {
     if n > 100_000 { 2 } else { 3 }
 }
 
-/// The sensor view from a pose whose quaternion may be unnormalised or zero (a hand-written
-/// VIEWPOINT): such a pose falls back to looking along +x with z up.
-fn sensor_pose(pose: &Isometry3<f32>) -> View {
-    if pose.rotation.coords.iter().all(|v| v.is_finite())
-        && pose.translation.vector.iter().all(|v| v.is_finite())
+/// The sensor view, or the three-quarter view when the pose is not finite (a zero VIEWPOINT
+/// quaternion) or does not face the points.
+fn sensor_view(pose: &Isometry3<f32>, points: &[Point3<f32>]) -> View {
+    if !(pose.rotation.coords.iter().all(|v| v.is_finite())
+        && pose.translation.vector.iter().all(|v| v.is_finite()))
     {
-        View::Sensor(*pose)
-    } else {
+        return View::Iso;
+    }
+    // A VIEWPOINT that does not look at the cloud (PCL writes `0 0 0 0 1 0 0` for some
+    // camera-frame files): most points behind the "sensor".
+    let inv = pose.inverse();
+    let (front, total) = points
+        .iter()
+        .filter(|p| p.iter().all(|v| v.is_finite()))
+        .fold((0usize, 0usize), |(f, t), p| {
+            (f + usize::from((inv * p).z > render::camera::NEAR_M), t + 1)
+        });
+    if 2 * front < total {
         View::Iso
+    } else {
+        View::Sensor(*pose)
     }
 }
 

@@ -99,7 +99,7 @@ impl Canvas {
             let mut any = false;
             for y in y0..y0 + size {
                 for x in x0..x0 + size {
-                    any |= self.plot(x, y, z, s.colour);
+                    any |= self.plot(x, y, z + s.push_back_m, s.colour);
                 }
             }
             drawn.points += usize::from(any || self.covers(x0, y0, size));
@@ -326,6 +326,18 @@ mod tests {
             let (x, y) = lit(&c)[0];
             assert_eq!(c.pixel(x, y), Some([0, 255, 0]), "near first: {near_first}");
         }
+    }
+
+    #[test]
+    fn points_pushed_back_stay_behind_the_points_they_share() {
+        let cam = unit_camera();
+        let mut scene = Scene::new();
+        let p = Point3::new(5.0, 5.0, 0.0);
+        scene.add_points_behind([(p + Vector3::new(0.0, 0.0, 0.005), [1, 1, 1])], 1, 0.01);
+        scene.add_points([(p, [9, 9, 9])], 1);
+        let mut c = Canvas::new(10, 10, [0, 0, 0]);
+        c.draw(&scene, &cam);
+        assert_eq!(c.pixel(lit(&c)[0].0, lit(&c)[0].1), Some([9, 9, 9]));
     }
 
     #[test]

@@ -11,6 +11,9 @@ pub struct Splat {
     pub at: Point3<f32>,
     pub colour: Rgb,
     pub size: u8,
+    /// Drawn this much (m) farther than it is: a context layer that never covers the
+    /// highlighted points it surrounds.
+    pub push_back_m: f32,
 }
 
 /// A flat-coloured face, shaded by its normal (both sides lit).
@@ -53,6 +56,7 @@ impl Scene {
                 at,
                 colour,
                 size: size.max(1),
+                push_back_m: 0.0,
             });
         }
     }
@@ -68,6 +72,22 @@ impl Scene {
             self.add_point(p, c, size);
         }
         self.splats.len() - before
+    }
+
+    /// Points as [`add_points`](Self::add_points), drawn `push_back_m` farther than they are
+    /// (a dimmed scene behind a highlighted object that shares its points).
+    pub fn add_points_behind(
+        &mut self,
+        points: impl IntoIterator<Item = (Point3<f32>, Rgb)>,
+        size: u8,
+        push_back_m: f32,
+    ) -> usize {
+        let before = self.splats.len();
+        let n = self.add_points(points, size);
+        for s in &mut self.splats[before..] {
+            s.push_back_m = push_back_m;
+        }
+        n
     }
 
     pub fn add_triangle(&mut self, corners: [Point3<f32>; 3], colour: Rgb) {
