@@ -35,6 +35,29 @@ pub enum CaptureError {
     #[error("sim world: {0}")]
     World(String),
 
+    /// libfreenect sees no Kinect at the configured index (or may not open it). The Kinect
+    /// source retries at `kinect.retry_interval_s`.
+    #[error(
+        "no Kinect found (device index {index}): is it plugged in and is the user in the \
+         plugdev group? ({detail})"
+    )]
+    KinectNotFound { index: u32, detail: String },
+
+    /// An open Kinect stopped delivering frames (unplugged, USB error); it is opened again.
+    #[error("Kinect (device index {index}) lost: {reason}")]
+    KinectLost { index: u32, reason: String },
+
+    /// A frame whose buffers do not have the size of the mode (a driver or library mismatch).
+    #[error("Kinect frame: {0}")]
+    KinectFrame(String),
+
+    /// `backend = "kinect"` in a capture binary built without libfreenect.
+    #[error(
+        "backend = \"kinect\": this autodidact-capture was built without the `kinect` feature: \
+         cargo build --features autodidact-capture/kinect (needs the Debian package libfreenect-dev)"
+    )]
+    KinectNotBuilt,
+
     #[error(transparent)]
     Transport(#[from] transport::TransportError),
 }

@@ -3,9 +3,11 @@
 //!
 //! | module | job |
 //! |---|---|
-//! | [`source`] | the backend seam ([`source::FrameSource`]): replay, simulator; the Kinect later |
+//! | [`source`] | the backend seam ([`source::FrameSource`]): replay, simulator, Kinect |
 //! | [`replay`] | recorded PCD/PLY files from a file, folder or glob, in name order |
 //! | [`sim_source`] | the simulated Kinect rendering a scene, with ground truth |
+//! | [`kinect`] | the Kinect v1 through libfreenect (feature `kinect`); depth image → cloud always |
+//! | [`fakenect`] | recordings in libfreenect's fakenect format, from the simulated Kinect |
 //! | [`frame_transform`] | camera frame → base frame with the configured extrinsics |
 //! | [`pacing`] | fixed rate on an absolute schedule, or as fast as subscribers take them |
 //! | [`capture_loop`] | frame → transform → publish, independent of IPC and clock |
@@ -13,7 +15,13 @@
 
 pub mod capture_loop;
 pub mod error;
+pub mod fakenect;
 pub mod frame_transform;
+#[cfg(feature = "kinect")]
+pub mod freenect_ffi;
+pub mod kinect;
+#[cfg(feature = "kinect")]
+pub mod kinect_device;
 pub mod pacing;
 pub mod publisher_sink;
 pub mod replay;

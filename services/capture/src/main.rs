@@ -172,6 +172,13 @@ fn open_source(
             }
             Box::new(sim)
         }
+        // Retries wait on a node of their own, so SIGTERM ends them at once.
+        Backend::Kinect => {
+            capture::kinect::open_source::<transport::service_main::MainError>(&cfg.kinect, || {
+                let t = Transport::from_file("capture_kinect", transport_file, prefix)?;
+                Ok(Box::new(move |d| t.sleep(d)))
+            })?
+        }
     })
 }
 

@@ -1,7 +1,7 @@
 //! `config/capture.toml`: the capture process (thesis 1.1) and its backends.
 //!
-//! Top-level keys say how frames are paced and delivered, whatever the backend; `[replay]`
-//! and `[sim]` configure one backend each.
+//! Top-level keys say how frames are paced and delivered, whatever the backend; `[replay]`,
+//! `[sim]` and `[kinect]` configure one backend each.
 
 use std::path::PathBuf;
 
@@ -36,7 +36,9 @@ pub struct CaptureConfig {
     pub replay: ReplayConfig,
     #[serde(default)]
     pub sim: SimConfig,
-    /// Replay only: pose of the camera's optical frame in the robot base frame (the
+    #[serde(default)]
+    pub kinect: KinectSourceConfig,
+    /// Replay and Kinect: pose of the camera's optical frame in the robot base frame (the
     /// simulator takes its camera from the scene).
     #[serde(default)]
     pub extrinsics: Extrinsics,
@@ -61,6 +63,8 @@ pub enum Backend {
     Replay,
     /// The simulated Kinect rendering a scene file.
     Sim,
+    /// A Kinect v1 through libfreenect (capture built with the `kinect` feature).
+    Kinect,
 }
 
 /// Replay of recorded files.
@@ -123,6 +127,92 @@ impl Default for SimConfig {
             arm_modules_service: crate::services::SIM_ARM_MODULES.to_string(),
             schunk_faults_service: crate::services::SIM_SCHUNK_FAULTS.to_string(),
             release_turn_noise_deg: 0.0,
+        }
+    }
+}
+
+/// The Kinect v1 through libfreenect (hardware reference §3).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct KinectSourceConfig {
+    /// libfreenect's device index (0: the first Kinect on the USB bus).
+    pub device_index: u32,
+    /// What the depth stream carries; decides the default intrinsics.
+    pub depth_mode: KinectDepthMode,
+    /// Pinhole intrinsics (px) of the image the depth is in. Absent: the mode's default
+    /// (hardware reference §3.2: ROS's RGB defaults for `registered`, its depth/IR defaults for
+    /// `11bit`).
+    pub fx: Option<f64>,
+    pub fy: Option<f64>,
+    pub cx: Option<f64>,
+    pub cy: Option<f64>,
+    /// Depths outside `[min_depth_m, max_depth_m]` are "no data" (NaN). Default 0.5–4.0 m, the
+    /// window §3.4 recommends for grasp perception.
+    pub min_depth_m: f64,
+    pub max_depth_m: f64,
+    /// Pause between attempts to open a Kinect that is not there or was lost (s).
+    pub retry_interval_s: f64,
+    /// No frame for this long from an open device: it is taken as lost and opened again (s).
+    pub frame_timeout_s: f64,
+}
+
+impl Default for KinectSourceConfig {
+    fn default() -> Self {
+        Self {
+            device_index: 0,
+            depth_mode: KinectDepthMode::Registered,
+            fx: None,
+            fy: None,
+            cx: None,
+            cy: None,
+            min_depth_m: 0.5,
+            max_depth_m: 4.0,
+            retry_interval_s: 2.0,
+            frame_timeout_s: 2.0,
+        }
+    }
+}
+
+impl KinectSourceConfig {
+    /// `[fx, fy, cx, cy]`: the configured values, the mode's defaults where absent.
+    pub fn intrinsics(&self) -> [f64; 4] {
+        let [fx, fy, cx, cy] = self.depth_mode.default_intrinsics();
+        [
+            self.fx.unwrap_or(fx),
+            self.fy.unwrap_or(fy),
+            self.cx.unwrap_or(cx),
+            self.cy.unwrap_or(cy),
+        ]
+    }
+}
+
+/// libfreenect's depth format (hardware reference §3.1).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+pub enum KinectDepthMode {
+    /// `FREENECT_DEPTH_REGISTERED`: millimetres reprojected onto the 640 × 480 RGB image
+    /// (0 = no data), so colour and depth share a pixel.
+    #[serde(rename = "registered")]
+    Registered,
+    /// `FREENECT_DEPTH_11BIT`: raw disparity in the depth camera's image (2047 = no data),
+    /// converted with the §3.3 fit. The only format the packaged fakenect (0.5.3) replays.
+    #[serde(rename = "11bit")]
+    Raw11Bit,
+}
+
+impl KinectDepthMode {
+    /// `[fx, fy, cx, cy]` of hardware reference §3.2 for the image this mode's depth is in.
+    pub fn default_intrinsics(self) -> [f64; 4] {
+        match self {
+            Self::Registered => [525.0, 525.0, 319.5, 239.5],
+            Self::Raw11Bit => [575.8157, 575.8157, 314.5, 235.5],
+        }
+    }
+
+    /// The name in `capture.toml`.
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::Registered => "registered",
+            Self::Raw11Bit => "11bit",
         }
     }
 }
@@ -198,6 +288,7 @@ impl Validate for CaptureConfig {
                     45.0,
                 );
             }),
+            Backend::Kinect => v.section("kinect", |v| self.kinect.validate(v)),
         }
         v.section("extrinsics", |v| {
             v.finite_within("translation_m", &self.extrinsics.translation_m, 10.0);
@@ -207,6 +298,35 @@ impl Validate for CaptureConfig {
                 2.0 * std::f64::consts::PI,
             );
         });
+    }
+}
+
+impl Validate for KinectSourceConfig {
+    fn validate(&self, v: &mut Validator) {
+        v.in_range("device_index", self.device_index, 0, 63);
+        for (key, value, max) in [
+            ("fx", self.fx, 10_000.0),
+            ("fy", self.fy, 10_000.0),
+            ("cx", self.cx, 640.0),
+            ("cy", self.cy, 480.0),
+        ] {
+            if let Some(value) = value {
+                let min = if key.starts_with('f') { 1.0 } else { 0.0 };
+                v.in_range(key, value, min, max);
+            }
+        }
+        // FREENECT_DEPTH_MM_MAX_VALUE: libfreenect reports at most 10 m.
+        v.in_range("min_depth_m", self.min_depth_m, 0.0, 10.0);
+        v.in_range("max_depth_m", self.max_depth_m, 0.0, 10.0);
+        if self.min_depth_m >= self.max_depth_m {
+            v.problem(
+                "max_depth_m",
+                self.max_depth_m,
+                format!("must be greater than min_depth_m ({})", self.min_depth_m),
+            );
+        }
+        v.in_range("retry_interval_s", self.retry_interval_s, 0.05, 600.0);
+        v.in_range("frame_timeout_s", self.frame_timeout_s, 0.1, 60.0);
     }
 }
 
@@ -265,6 +385,46 @@ mod tests {
             .to_string();
         assert!(err.contains("backend"), "{err}");
         assert!(err.contains("replay") && err.contains("sim"), "{err}");
+    }
+
+    #[test]
+    fn kinect_defaults_follow_the_depth_mode() {
+        let c: CaptureConfig = parse("backend = 'kinect'\n", Path::new("c.toml")).unwrap();
+        assert_eq!(c.kinect.depth_mode, KinectDepthMode::Registered);
+        assert_eq!(c.kinect.intrinsics(), [525.0, 525.0, 319.5, 239.5]);
+        let c: CaptureConfig = parse(
+            "backend = 'kinect'\n[kinect]\ndepth_mode = '11bit'\nfx = 580.0\n",
+            Path::new("c.toml"),
+        )
+        .unwrap();
+        assert_eq!(c.kinect.intrinsics(), [580.0, 575.8157, 314.5, 235.5]);
+    }
+
+    #[test]
+    fn bad_kinect_values_are_named() {
+        let err = parse::<CaptureConfig>(
+            "backend = 'kinect'\n[kinect]\ncx = 700.0\nmin_depth_m = 3.0\nmax_depth_m = 1.0\n\
+             retry_interval_s = 0.0\n",
+            Path::new("c.toml"),
+        )
+        .unwrap_err()
+        .to_string();
+        assert!(
+            err.contains("kinect.cx = 700.0: must be in [0, 640]"),
+            "{err}"
+        );
+        assert!(
+            err.contains("kinect.max_depth_m = 1.0: must be greater than min_depth_m (3)"),
+            "{err}"
+        );
+        assert!(err.contains("kinect.retry_interval_s"), "{err}");
+        let err = parse::<CaptureConfig>(
+            "backend = 'kinect'\n[kinect]\ndepth_mode = 'mm'\n",
+            Path::new("c.toml"),
+        )
+        .unwrap_err()
+        .to_string();
+        assert!(err.contains("registered") && err.contains("11bit"), "{err}");
     }
 
     #[test]

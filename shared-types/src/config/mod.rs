@@ -12,7 +12,10 @@ use serde::de::DeserializeOwned;
 pub mod capture;
 pub mod transport;
 
-pub use capture::{Backend, CaptureConfig, Extrinsics, InputFrame, ReplayConfig, SimConfig};
+pub use capture::{
+    Backend, CaptureConfig, Extrinsics, InputFrame, KinectDepthMode, KinectSourceConfig,
+    ReplayConfig, SimConfig,
+};
 pub use transport::{CloudTransportConfig, TransportConfig};
 
 /// A config value that is wrong, with where and why.
