@@ -397,6 +397,25 @@ enum SimCmd {
         #[arg(long)]
         ascii: bool,
     },
+    /// Record simulated Kinect frames in libfreenect's fakenect format (INDEX.txt, raw
+    /// 11-bit depth PGMs, RGB PPMs), to replay through the Kinect backend without a device.
+    Fakenect {
+        /// Scene file (config/scenes/*.toml); its camera must be 640x480.
+        #[arg(long)]
+        scene: PathBuf,
+        /// Frames to record.
+        #[arg(long, default_value_t = 30)]
+        frames: usize,
+        /// Output folder (created; must not hold a recording already).
+        #[arg(long)]
+        out: PathBuf,
+        /// Noise seed (default: the scene's).
+        #[arg(long)]
+        seed: Option<u64>,
+        /// Frame rate the recording claims (fakenect replays at it).
+        #[arg(long, default_value_t = 30.0)]
+        rate: f64,
+    },
 }
 
 #[derive(Debug, Subcommand)]
@@ -892,6 +911,19 @@ fn run(cli: Cli) -> Result<(), String> {
             sim: SimCmd::Truth { scene, out, ascii },
         } => {
             println!("{}", sim_cmd::truth(&scene, &out, ascii)?);
+            Ok(())
+        }
+        Cmd::Sim {
+            sim:
+                SimCmd::Fakenect {
+                    scene,
+                    frames,
+                    out,
+                    seed,
+                    rate,
+                },
+        } => {
+            println!("{}", sim_cmd::fakenect(&scene, frames, &out, seed, rate)?);
             Ok(())
         }
         Cmd::Bench {

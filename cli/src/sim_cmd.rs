@@ -1,5 +1,6 @@
 //! `autodidact sim render` / `sim truth`: one simulated frame, or the true object meshes,
-//! written to files in the robot base frame; and `autodidact bench sim`.
+//! written to files in the robot base frame; `sim fakenect`: simulated frames as a fakenect
+//! recording; and `autodidact bench sim`.
 
 use std::path::Path;
 use std::time::Instant;
@@ -67,6 +68,50 @@ pub fn truth(scene_file: &Path, out: &Path, ascii: bool) -> Result<String, Strin
     ))
 }
 
+/// Records `frames` frames of `scene_file` into `out` in fakenect's format
+/// (`capture::fakenect`), timed at `rate` Hz from now.
+pub fn fakenect(
+    scene_file: &Path,
+    frames: usize,
+    out: &Path,
+    seed: Option<u64>,
+    rate: f64,
+) -> Result<String, String> {
+    if frames == 0 {
+        return Err("--frames must be at least 1".into());
+    }
+    let scene = scene(scene_file)?;
+    let now = std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .map_err(|e| format!("system clock before 1970: {e}"))?
+        .as_secs_f64();
+    let summary = capture::fakenect::record_scene(
+        &scene,
+        seed.unwrap_or(scene.seed),
+        frames,
+        rate,
+        now,
+        out,
+    )?;
+    let c = &scene.camera;
+    let mean_valid = summary.valid.iter().sum::<usize>() / summary.valid.len().max(1);
+    Ok(format!(
+        "{}: {} frames of {} in fakenect's format (INDEX.txt, d-*.pgm raw 11-bit depth, \
+         r-*.ppm RGB), {mean_valid} valid depth pixels per frame on average\n\
+         replay with [kinect] depth_mode = \"11bit\", fx = {}, fy = {}, cx = {}, cy = {} and \
+         FAKENECT_PATH={} LD_LIBRARY_PATH=/usr/lib/x86_64-linux-gnu/fakenect (a capture built \
+         with --features autodidact-capture/kinect)",
+        out.display(),
+        summary.frames,
+        scene_file.display(),
+        c.fx,
+        c.fy,
+        c.cx,
+        c.cy,
+        out.display()
+    ))
+}
+
 /// `bench sim` figures (ms per frame, one thread).
 #[derive(Debug, Serialize)]
 pub struct SimBench {
@@ -110,4 +155,36 @@ pub fn bench(scene_file: &Path, frames: usize) -> Result<SimBench, String> {
         frame_max_ms: p.max_us / 1000.0,
         valid_points: valid,
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn fakenect_writes_a_recording_and_refuses_to_overwrite_one() {
+        let scene = Path::new(concat!(
+            env!("CARGO_MANIFEST_DIR"),
+            "/../config/scenes/table_primitives.toml"
+        ));
+        let out = std::env::temp_dir().join(format!("adt_cli_fakenect_{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&out);
+        let msg = fakenect(scene, 2, &out, Some(1), 30.0).unwrap();
+        assert!(
+            msg.contains("2 frames") && msg.contains("depth_mode = \"11bit\""),
+            "{msg}"
+        );
+        let records = capture::fakenect::read_recording(&out).unwrap();
+        let kinds: String = records.iter().map(|r| r.kind).collect();
+        assert_eq!(kinds, "rdrd");
+        assert!((records[2].time_s - records[0].time_s - 1.0 / 30.0).abs() < 2e-6);
+        let err = fakenect(scene, 1, &out, None, 30.0).unwrap_err();
+        assert!(err.contains("already exists"), "{err}");
+        assert!(
+            fakenect(scene, 0, &out, None, 30.0)
+                .unwrap_err()
+                .contains("--frames")
+        );
+        std::fs::remove_dir_all(&out).unwrap();
+    }
 }
