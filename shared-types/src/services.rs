@@ -27,6 +27,8 @@ pub const SIM_TRUTH: &str = "sim/truth";
 pub const SIM_ARM_MODULES: &str = "sim/arm_modules";
 /// Fault injection into `autodidact-schunk-sim` (`FaultCommand`).
 pub const SIM_SCHUNK_FAULTS: &str = "sim/schunk_faults";
+/// Each process's health (`ProcessHealth`) on `health/<process>`, once a second.
+pub const HEALTH_PREFIX: &str = "health/";
 
 /// How a service's payload is shaped.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]

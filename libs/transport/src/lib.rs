@@ -34,6 +34,7 @@
 pub mod broadcast;
 pub mod cloud;
 pub mod error;
+pub mod health;
 pub mod labels;
 pub mod logging;
 pub mod message;
@@ -49,6 +50,7 @@ pub use cloud::{
     CloudUserHeader, Delivery, SendReport,
 };
 pub use error::TransportError;
+pub use health::Health;
 pub use labels::{LabelPublisher, LabelSample, LabelSubscriber};
 pub use message::{Message, MessagePublisher, MessageSubscriber, Received};
 pub use node::{

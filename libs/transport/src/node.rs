@@ -123,6 +123,24 @@ fn load_iceoryx2_file(file: &Path) -> Result<Config, TransportError> {
 impl Transport {
     /// Creates the node `node_name` under `config.prefix` and cleans up dead nodes.
     pub fn open(node_name: &str, config: &TransportConfig) -> Result<Self, TransportError> {
+        Self::open_with(node_name, config, true)
+    }
+
+    /// Creates the node without cleaning up after dead ones: for tools that report on the
+    /// system (`autodidact status` shows a crashed process as dead, which it could not once
+    /// its node was removed).
+    pub fn open_observer(
+        node_name: &str,
+        config: &TransportConfig,
+    ) -> Result<Self, TransportError> {
+        Self::open_with(node_name, config, false)
+    }
+
+    fn open_with(
+        node_name: &str,
+        config: &TransportConfig,
+        cleanup: bool,
+    ) -> Result<Self, TransportError> {
         let iox = iceoryx2_config(config)?;
         let name: NodeName = node_name
             .try_into()
@@ -147,6 +165,9 @@ impl Transport {
             config: config.clone(),
             startup_cleanup: CleanupReport::default(),
         };
+        if !cleanup {
+            return Ok(transport);
+        }
         transport.startup_cleanup = transport.cleanup_dead_nodes();
         let c = transport.startup_cleanup;
         if c.dead_found > 0 {

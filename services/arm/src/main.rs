@@ -23,7 +23,7 @@ use shared_types::clock::monotonic_ns;
 use shared_types::msg::arm::{ArmGoal, ArmGoalReply, ArmState, EmergencyStop, Heartbeat};
 use tracing::{error, info, warn};
 use transport::service_main::MainError;
-use transport::{MessagePublisher, MessageSubscriber, Recv, RequestServer, Transport};
+use transport::{Health, MessagePublisher, MessageSubscriber, Recv, RequestServer, Transport};
 
 /// Drives the Schunk arm and gripper for the supervisor.
 #[derive(Debug, Parser)]
@@ -80,10 +80,13 @@ fn run(args: Args) -> Result<(), MainError> {
         estopped.clone(),
     )?;
 
+    let mut health = Health::new(&transport, "arm")?;
+    health.ready("starting the modules")?;
     let bus = open_bus(&config.bus.bus, &transport)?;
     info!(bus = %config.bus.bus, "resetting and starting the modules");
     let mut drives = CanOpenDrives::new(bus.as_ref(), &config.bus)?;
     loop {
+        health.tick()?;
         match drives.start() {
             Ok(()) => break,
             Err(e) => {
@@ -101,12 +104,14 @@ fn run(args: Args) -> Result<(), MainError> {
     let mut goal_in_ns = 0;
     let mut seen_estop = false;
     loop {
+        health.tick()?;
         if !transport.sleep(Duration::ZERO) {
             if controller.is_busy() || drives.enabled() {
                 warn!("terminated while the drives are enabled: stopping every module");
                 controller.emergency_stop(&mut drives, "the arm process was terminated");
             }
             info!("terminated");
+            health.stopping();
             return Ok(());
         }
         let now = Instant::now();
@@ -140,8 +145,20 @@ fn run(args: Args) -> Result<(), MainError> {
             {
                 warn!("arm/state: stage stamps full");
             }
+            health.set_state(&arm_health_state(&s));
             states.send(s)?;
+            health.add_outputs(1);
         }
+    }
+}
+
+/// The arm's state for `autodidact status`: the sequence phase, or the fault.
+fn arm_health_state(s: &ArmState) -> String {
+    let phase = s.phase().map(|p| p.name()).unwrap_or("unknown phase");
+    if s.fault_text.as_str().is_empty() {
+        phase.to_string()
+    } else {
+        format!("{phase}: {}", s.fault_text.as_str())
     }
 }
 

@@ -16,7 +16,9 @@ use clap::Parser;
 use shared_types::StageId;
 use shared_types::config::{self, Backend, CaptureConfig, InputFrame};
 use tracing::info;
-use transport::{CloudPublisher, CloudPublisherOptions, Delivery, LabelPublisher, Transport};
+use transport::{
+    CloudPublisher, CloudPublisherOptions, Delivery, Health, LabelPublisher, Transport,
+};
 
 /// Publishes organized point clouds in the robot base frame on `camera/points`, from
 /// recorded files (replay) or the simulated Kinect (sim).
@@ -114,6 +116,8 @@ fn run(args: Args) -> Result<(), transport::service_main::MainError> {
         Delivery::Lossless => cfg.wait_for_subscribers.max(1),
         Delivery::Latest => cfg.wait_for_subscribers,
     };
+    let mut health = Health::new(&transport, "capture")?;
+    health.ready(&format!("publishing {}", cfg.service))?;
     if wanted > 0 {
         info!(service = %cfg.service, wanted, "waiting for subscribers");
         let connected = publisher
@@ -130,9 +134,13 @@ fn run(args: Args) -> Result<(), transport::service_main::MainError> {
         source.as_mut(),
         &mut publisher,
         truth.as_mut().map(|t| t as &mut dyn capture::TruthSink),
-        &mut NodeWaiter(&transport),
+        &mut NodeWaiter {
+            transport: &transport,
+            health: Some(&mut health),
+        },
         &settings,
     )?;
+    health.stopping();
     info!(
         frames = stats.frames,
         points = stats.points,
@@ -172,11 +180,25 @@ fn open_source(
             }
             Box::new(sim)
         }
-        // Retries wait on a node of their own, so SIGTERM ends them at once.
+        // Retries wait on a node of their own, so SIGTERM ends them at once, and feed the
+        // watchdog: waiting for an unplugged Kinect is not a hang.
         Backend::Kinect => {
             capture::kinect::open_source::<transport::service_main::MainError>(&cfg.kinect, || {
                 let t = Transport::from_file("capture_kinect", transport_file, prefix)?;
-                Ok(Box::new(move |d| t.sleep(d)))
+                Ok(Box::new(move |d: Duration| {
+                    // In one-second slices: a retry interval may be longer than the watchdog.
+                    let end = std::time::Instant::now() + d;
+                    loop {
+                        transport::health::feed_watchdog();
+                        let left = end.saturating_duration_since(std::time::Instant::now());
+                        if left.is_zero() {
+                            return true;
+                        }
+                        if !t.sleep(left.min(Duration::from_secs(1))) {
+                            return false;
+                        }
+                    }
+                }))
             })?
         }
     })

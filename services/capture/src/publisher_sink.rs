@@ -5,7 +5,7 @@ use std::time::Duration;
 use shared_types::clock::monotonic_ns;
 use shared_types::msg::truth::TruthHeader;
 use shared_types::{CloudHeader, PointXYZRGB};
-use transport::{CloudPublisher, LabelPublisher, Transport};
+use transport::{CloudPublisher, Health, LabelPublisher, Transport};
 
 use crate::capture_loop::{CloudSink, Proceed, TruthSink, Waiter};
 use crate::error::CaptureError;
@@ -30,14 +30,24 @@ impl CloudSink for CloudPublisher<CloudHeader> {
     }
 }
 
-/// Sleeps on the node, so SIGINT/SIGTERM end the wait at once.
-pub struct NodeWaiter<'a>(pub &'a Transport);
+/// Sleeps on the node, so SIGINT/SIGTERM end the wait at once; feeds the process's health
+/// (watchdog, `health/capture`) on every wait, and the loop waits once before every frame.
+pub struct NodeWaiter<'a> {
+    pub transport: &'a Transport,
+    pub health: Option<&'a mut Health>,
+}
 
 impl Waiter for NodeWaiter<'_> {
     fn wait_until(&mut self, deadline_ns: u64) -> Proceed {
+        if let Some(h) = self.health.as_deref_mut() {
+            if let Err(e) = h.tick() {
+                tracing::warn!("health/capture: {e}");
+            }
+            h.add_outputs(1);
+        }
         let now = monotonic_ns();
         let wait = Duration::from_nanos(deadline_ns.saturating_sub(now));
-        if self.0.sleep(wait) {
+        if self.transport.sleep(wait) {
             Proceed::Continue
         } else {
             Proceed::Stop

@@ -20,7 +20,7 @@ use shared_types::msg::grasp::GraspResult;
 use shared_types::msg::tracked::{TrackStatus, TrackedHeader};
 use shared_types::services::{GRASP_POSE, PERCEPTION_TRACKED};
 use tracing::{debug, info, warn};
-use transport::{CloudSample, CloudSubscriber, MessagePublisher, Recv, Transport};
+use transport::{CloudSample, CloudSubscriber, Health, MessagePublisher, Recv, Transport};
 
 /// Computes a grasp for the tracked object of every `perception/tracked` frame.
 #[derive(Debug, Parser)]
@@ -52,29 +52,30 @@ fn run(args: Args) -> Result<(), transport::service_main::MainError> {
     info!(method = config.method.name(), "grasp solver configured");
     let transport = Transport::from_file("grasp", &transport_file, args.prefix.as_deref())?;
     let mut poses = MessagePublisher::<GraspResult>::new(&transport, GRASP_POSE)?;
+    let mut health = Health::new(&transport, "grasp")?;
+    health.ready("waiting for perception/tracked")?;
     info!(service = PERCEPTION_TRACKED, "waiting for tracked objects");
-    let tracked = loop {
-        match CloudSubscriber::<TrackedHeader>::new(
+    let Some(tracked) = health.open_patiently(&transport, || {
+        CloudSubscriber::<TrackedHeader>::new(
             &transport,
             PERCEPTION_TRACKED,
-            Duration::from_secs(5),
-        ) {
-            Ok(s) => break s,
-            Err(transport::TransportError::NotAvailable { .. }) => {
-                if !transport.sleep(Duration::from_millis(100)) {
-                    return Ok(());
-                }
-            }
-            Err(e) => return Err(e.into()),
-        }
+            Duration::from_secs(1),
+        )
+    })?
+    else {
+        return Ok(());
     };
     let solver = GraspSolver::new(config);
     let mut points = Vec::new();
     let mut last_track = None;
+    health.set_state("waiting for a tracked object");
     loop {
+        health.tick()?;
         match tracked.recv_timeout(Duration::from_secs(1))? {
             Recv::Data(sample) => {
+                health.add_inputs(1);
                 if let Some(result) = answer(&solver, &sample, &mut points) {
+                    health.set_state("grasping the tracked object");
                     if last_track != Some(result.track_id) {
                         info!(
                             track = result.track_id,
@@ -85,14 +86,21 @@ fn run(args: Args) -> Result<(), transport::service_main::MainError> {
                         );
                         last_track = Some(result.track_id);
                     }
-                    if let Err(e) = poses.send(result) {
-                        warn!("grasp/pose: {e}");
+                    match poses.send(result) {
+                        Ok(_) => health.add_outputs(1),
+                        Err(e) => warn!("grasp/pose: {e}"),
                     }
+                } else {
+                    health.set_state("no object in view");
                 }
             }
-            Recv::Timeout => debug!("no tracked object for 1 s"),
+            Recv::Timeout => {
+                health.set_state("no tracked object for 1 s");
+                debug!("no tracked object for 1 s");
+            }
             Recv::Terminated => {
                 info!("terminated");
+                health.stopping();
                 return Ok(());
             }
         }

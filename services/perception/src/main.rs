@@ -15,7 +15,7 @@ use shared_types::services::{CAMERA_POINTS, PERCEPTION_OBJECTS, PERCEPTION_TRACK
 use shared_types::{CloudHeader, FrameId, StageId};
 use tracing::{debug, info, warn};
 use transport::{
-    CloudPublisher, CloudPublisherOptions, CloudSample, CloudSubscriber, Delivery,
+    CloudPublisher, CloudPublisherOptions, CloudSample, CloudSubscriber, Delivery, Health,
     MessagePublisher, Recv, Transport,
 };
 
@@ -57,31 +57,38 @@ fn run(args: Args) -> Result<(), transport::service_main::MainError> {
             max_points: None,
         },
     )?;
+    let mut health = Health::new(&transport, "perception")?;
+    health.ready("waiting for camera/points")?;
     info!(service = CAMERA_POINTS, "waiting for clouds");
     // Started before capture by systemd: wait for it as long as it takes.
-    let clouds = loop {
-        match CloudSubscriber::<CloudHeader>::new(&transport, CAMERA_POINTS, Duration::from_secs(5))
-        {
-            Ok(s) => break s,
-            Err(transport::TransportError::NotAvailable { .. }) => {
-                if !transport.sleep(Duration::from_millis(100)) {
-                    return Ok(());
-                }
-            }
-            Err(e) => return Err(e.into()),
-        }
+    let Some(clouds) = health.open_patiently(&transport, || {
+        CloudSubscriber::<CloudHeader>::new(&transport, CAMERA_POINTS, Duration::from_secs(1))
+    })?
+    else {
+        return Ok(());
     };
     let mut perception = Perception::new(config);
+    health.set_state("waiting for a frame");
     loop {
+        health.tick()?;
         match clouds.recv_timeout(Duration::from_secs(1))? {
             Recv::Data(cloud) => {
-                if let Err(e) = handle(&mut perception, &cloud, &mut objects, &mut tracked) {
-                    warn!(sequence = cloud.header().sequence, "{e}");
+                health.add_inputs(1);
+                match handle(&mut perception, &cloud, &mut objects, &mut tracked) {
+                    Ok(()) => {
+                        health.add_outputs(1);
+                        health.set_state("segmenting frames");
+                    }
+                    Err(e) => warn!(sequence = cloud.header().sequence, "{e}"),
                 }
             }
-            Recv::Timeout => debug!("no cloud for 1 s"),
+            Recv::Timeout => {
+                health.set_state("no frame for 1 s");
+                debug!("no cloud for 1 s");
+            }
             Recv::Terminated => {
                 info!("terminated");
+                health.stopping();
                 return Ok(());
             }
         }

@@ -19,7 +19,7 @@ use shared_types::services::{RECONSTRUCT_REQUEST, RECONSTRUCT_STATUS};
 use shared_types::session::MANIFEST_FILE;
 use tracing::{error, info, warn};
 use transport::service_main::MainError;
-use transport::{MessagePublisher, RequestServer, Transport};
+use transport::{Health, MessagePublisher, RequestServer, Transport};
 
 /// Builds object models from complete session folders (thesis 1.2.5–1.2.6).
 #[derive(Debug, Parser)]
@@ -128,13 +128,17 @@ fn run(args: Args) -> Result<(), MainError> {
         .name("reconstruct-worker".into())
         .spawn(move || worker(job_rx, started_tx, done_tx, job_config))?;
     info!(config = %config_file.display(), "ready");
+    let mut health = Health::new(&transport, "reconstruct")?;
+    health.ready("idle")?;
 
     let mut sequence = 0;
     let mut last = ReconstructStatus::default();
     let mut last_sent = Instant::now() - Duration::from_secs(1);
     loop {
+        health.tick()?;
         if !transport.sleep(Duration::from_millis(20)) {
             info!("terminated");
+            health.stopping();
             // The worker ends with its current job when the queue is dropped; a model
             // folder is complete or absent, so leaving mid-job loses nothing.
             drop(job_tx);
@@ -218,6 +222,11 @@ fn run(args: Args) -> Result<(), MainError> {
         }
         if let Some(s) = changed {
             last = s;
+            let phase = s.phase().map(|p| p.name()).unwrap_or("unknown");
+            health.set_state(&format!("{phase} (request {})", s.request_id));
+            if s.phase() == Some(ReconstructPhase::Done) {
+                health.add_outputs(1);
+            }
         } else if last_sent.elapsed() < Duration::from_secs(1) {
             continue;
         }

@@ -8,7 +8,6 @@ use std::time::{Duration, Instant};
 
 use clap::Parser;
 use cloud_io::PointCloud;
-use shared_types::PointXYZRGB;
 use shared_types::clock::monotonic_ns;
 use shared_types::msg::FixedText;
 use shared_types::msg::arm::{ArmCommand, ArmGoal, ArmGoalReply, ArmState, Heartbeat};
@@ -22,6 +21,7 @@ use shared_types::services::{
     ARM_GOAL, ARM_HEARTBEAT, ARM_STATE, GRASP_POSE, PERCEPTION_TRACKED, RECONSTRUCT_REQUEST,
     RECONSTRUCT_STATUS, SUPERVISOR_STATE,
 };
+use shared_types::{PointXYZRGB, StageId};
 use supervisor::config::SupervisorConfig;
 use supervisor::machine::{Action, Event, Machine, State};
 use supervisor::observer::{GraspSeen, Limits, Observer, TrackedSeen};
@@ -30,7 +30,9 @@ use supervisor::view_store::{
 };
 use tracing::{error, info, warn};
 use transport::service_main::MainError;
-use transport::{CloudSubscriber, MessagePublisher, MessageSubscriber, RequestClient, Transport};
+use transport::{
+    CloudSubscriber, Health, MessagePublisher, MessageSubscriber, RequestClient, Transport,
+};
 
 /// Runs the scheduler of thesis 3.1.
 #[derive(Debug, Parser)]
@@ -92,6 +94,8 @@ const RECONSTRUCT_RETRY: Duration = Duration::from_secs(5);
 
 struct Wiring {
     cfg: SupervisorConfig,
+    /// When the grasp a goal is made from arrived: the supervisor's stage stamp begins there.
+    grasp_received_ns: u64,
     goals: RequestClient<ArmGoal, ArmGoalReply>,
     reconstruct: RequestClient<ReconstructRequest, ReconstructReply>,
     /// Opened once the reconstruction process has created the service.
@@ -135,6 +139,14 @@ impl Wiring {
         };
         if let Some(g) = grasp {
             goal.trace = g.trace;
+            if goal
+                .trace
+                .stamps
+                .record(StageId::Supervisor, self.grasp_received_ns, monotonic_ns())
+                .is_err()
+            {
+                warn!("arm/goal: stage stamps full");
+            }
             goal.tcp_pose.translation_m = g.tcp_position_m;
             goal.tcp_pose.rotation_xyzw = g.orientation_xyzw;
             goal.opening_width_m = g.opening_width_m;
@@ -376,6 +388,16 @@ impl Wiring {
     }
 }
 
+/// The phase and view count for `autodidact status`.
+fn supervisor_health_state(w: &Wiring) -> String {
+    format!(
+        "{} (view {}/{})",
+        w.machine.state().name(),
+        w.machine.views_stored(),
+        w.cfg.views
+    )
+}
+
 fn run(args: Args) -> Result<(), MainError> {
     let (config_file, transport_file) = transport::service_main::config_files(
         args.config.as_deref(),
@@ -388,11 +410,28 @@ fn run(args: Args) -> Result<(), MainError> {
     let mut states = MessagePublisher::<SupervisorState>::new(&transport, SUPERVISOR_STATE)?;
     let goals = RequestClient::<ArmGoal, ArmGoalReply>::new(&transport, ARM_GOAL)?;
     let reconstruct = RequestClient::new(&transport, RECONSTRUCT_REQUEST)?;
-    let wait = Duration::from_secs(60);
+    let mut health = Health::new(&transport, "supervisor")?;
+    health.ready("waiting for perception, grasp and arm")?;
     info!("waiting for perception, grasp and arm");
-    let tracked = CloudSubscriber::<TrackedHeader>::new(&transport, PERCEPTION_TRACKED, wait)?;
-    let grasps = MessageSubscriber::<GraspResult>::new(&transport, GRASP_POSE, wait)?;
-    let arm_states = MessageSubscriber::<ArmState>::new(&transport, ARM_STATE, wait)?;
+    let wait = Duration::from_secs(1);
+    let Some(tracked) = health.open_patiently(&transport, || {
+        CloudSubscriber::<TrackedHeader>::new(&transport, PERCEPTION_TRACKED, wait)
+    })?
+    else {
+        return Ok(());
+    };
+    let Some(grasps) = health.open_patiently(&transport, || {
+        MessageSubscriber::<GraspResult>::new(&transport, GRASP_POSE, wait)
+    })?
+    else {
+        return Ok(());
+    };
+    let Some(arm_states) = health.open_patiently(&transport, || {
+        MessageSubscriber::<ArmState>::new(&transport, ARM_STATE, wait)
+    })?
+    else {
+        return Ok(());
+    };
 
     let mut machine = Machine::new(cfg.views, cfg.max_retries);
     let mut session = None;
@@ -429,6 +468,7 @@ fn run(args: Args) -> Result<(), MainError> {
     let heartbeat_every = Duration::from_millis(cfg.heartbeat_period_ms);
     let mut w = Wiring {
         cfg,
+        grasp_received_ns: 0,
         goals,
         reconstruct,
         reconstruct_status: None,
@@ -478,9 +518,11 @@ fn run(args: Args) -> Result<(), MainError> {
     let mut last_beat = Instant::now();
     let mut last_state = Instant::now() - Duration::from_secs(1);
     loop {
+        health.tick()?;
         if !transport.sleep(Duration::from_millis(10)) {
             w.end_timeline();
             info!("terminated");
+            health.stopping();
             return Ok(());
         }
         if last_beat.elapsed() >= heartbeat_every {
@@ -488,6 +530,7 @@ fn run(args: Args) -> Result<(), MainError> {
             beat(&mut beats)?;
         }
         while let Some(s) = tracked.try_recv()? {
+            health.add_inputs(1);
             let h = s.header();
             let Some(status) = h.status() else { continue };
             let seen = TrackedSeen {
@@ -515,6 +558,7 @@ fn run(args: Args) -> Result<(), MainError> {
         }
         if let Some(g) = grasps.latest()? {
             grasp = Some(g.message);
+            w.grasp_received_ns = g.received_ns;
         }
         if let Some(a) = arm_states.latest()? {
             arm = Some(a.message);
@@ -553,6 +597,8 @@ fn run(args: Args) -> Result<(), MainError> {
             if last_state.elapsed() >= Duration::from_millis(500) {
                 last_state = Instant::now();
                 states.send(state_msg(&w))?;
+                health.add_outputs(1);
+                health.set_state(&supervisor_health_state(&w));
             }
             continue;
         };

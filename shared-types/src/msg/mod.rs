@@ -11,6 +11,7 @@ use crate::header::{CloudHeader, StageStamps};
 
 pub mod arm;
 pub mod grasp;
+pub mod health;
 pub mod modules;
 pub mod reconstruct;
 pub mod supervisor;

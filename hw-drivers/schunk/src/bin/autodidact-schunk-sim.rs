@@ -15,7 +15,7 @@ use shared_types::clock::monotonic_ns;
 use shared_types::msg::modules::{FaultCommand, FaultKind, MAX_MODULES, ModuleStates};
 use shared_types::services::SIM_SCHUNK_FAULTS;
 use tracing::{debug, info, warn};
-use transport::{MessagePublisher, MessageSubscriber, Transport};
+use transport::{Health, MessagePublisher, MessageSubscriber, Transport};
 
 /// Emulates Schunk modules on a CAN bus.
 #[derive(Debug, Parser)]
@@ -95,11 +95,15 @@ fn run(args: Args) -> Result<(), transport::service_main::MainError> {
         .map(|s| Instant::now() + Duration::from_secs_f64(s));
     let mut last_publish = Instant::now();
     let mut bus_off_until: Option<Instant> = None;
+    let mut health = Health::new(&transport, "schunk_sim")?;
+    health.ready(&format!("emulating {} modules", emulator.modules.len()))?;
     loop {
         emulator.run_once(bus.as_ref())?;
         if last_publish.elapsed() >= Duration::from_millis(20) {
             last_publish = Instant::now();
+            health.tick()?;
             states.send(module_states(&emulator))?;
+            health.add_outputs(1);
             while let Some(cmd) = faults.try_recv()? {
                 apply_fault(
                     &mut emulator,
@@ -116,6 +120,7 @@ fn run(args: Args) -> Result<(), transport::service_main::MainError> {
             }
             if !transport.sleep(Duration::ZERO) {
                 info!("terminated");
+                health.stopping();
                 return Ok(());
             }
         }
