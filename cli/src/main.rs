@@ -14,6 +14,8 @@ mod eval_mesh_cmd;
 mod grasp_cmd;
 mod grasp_eval;
 mod inspect;
+mod latency_book;
+mod latency_cmd;
 mod latency_stats;
 mod mesh_cmd;
 mod pictures_cmd;
@@ -23,6 +25,8 @@ mod run_config;
 mod run_system;
 mod segment_cmd;
 mod sim_cmd;
+mod status_cmd;
+mod systemd_units;
 
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -67,6 +71,16 @@ impl Target {
         .map_err(|e| e.to_string())?;
         transport::Transport::open(node, &cfg).map_err(|e| e.to_string())
     }
+
+    /// A node that leaves dead nodes in place, for the tools that report them.
+    fn observer(&self, node: &str) -> Result<transport::Transport, String> {
+        let cfg = transport::load_config(
+            &self.config_dir().join("transport.toml"),
+            self.prefix.as_deref(),
+        )
+        .map_err(|e| e.to_string())?;
+        transport::Transport::open_observer(node, &cfg).map_err(|e| e.to_string())
+    }
 }
 
 #[derive(Debug, Subcommand)]
@@ -92,6 +106,66 @@ enum Cmd {
         /// Simulate this scene (config/scenes/*.toml): the capture process's --scene.
         #[arg(long)]
         scene: Option<PathBuf>,
+    },
+    /// Write the systemd units of a robot (a `Type=notify` service per process with its
+    /// watchdog, and `autodidact.target` starting them in order); see docs/robot.md.
+    InstallUnits {
+        /// Where the units go.
+        #[arg(long, default_value = "/etc/systemd/system")]
+        unit_dir: PathBuf,
+        /// Folder of the installed autodidact-* binaries.
+        #[arg(long, default_value = "/usr/local/bin")]
+        bin_dir: PathBuf,
+        /// Folder of the installed config files.
+        #[arg(long, default_value = "/etc/autodidact")]
+        config_dir: PathBuf,
+        /// The dedicated user (and group) of every service.
+        #[arg(long, default_value = "autodidact")]
+        user: String,
+        /// WatchdogSec of every service, seconds.
+        #[arg(long, default_value_t = 10)]
+        watchdog: u32,
+        #[arg(long)]
+        json: bool,
+    },
+    /// Each process of the live system (alive, state, output rate, last error) and the
+    /// supervisor's state.
+    Status {
+        #[command(flatten)]
+        target: Target,
+        /// Seconds to listen (each process reports once a second).
+        #[arg(long, default_value_t = 1.2)]
+        listen: f64,
+        #[arg(long)]
+        json: bool,
+    },
+    /// Per-stage and end-to-end latency (capture → perception → grasp → arm command) of the
+    /// live system from the stage stamps its messages carry: p50 / p90 / p99 / max.
+    Latency {
+        #[command(flatten)]
+        target: Target,
+        /// Stop after this many seconds (default: Ctrl-C; with --sim: 120 s at most).
+        #[arg(long)]
+        duration: Option<f64>,
+        /// Stop after this many frames reached a grasp pose (with --sim: 300, and at least
+        /// one arm command).
+        #[arg(long)]
+        frames: Option<usize>,
+        /// Benchmark mode: start the simulated system (the run file, default
+        /// CONFIG_DIR/sim.toml) under a prefix of its own and measure it.
+        #[arg(long)]
+        sim: bool,
+        /// The run file for --sim.
+        #[arg(long, requires = "sim")]
+        run_config: Option<PathBuf>,
+        /// The scene for --sim.
+        #[arg(long, requires = "sim")]
+        scene: Option<PathBuf>,
+        /// Write a Chrome / Perfetto trace (JSON) of every stage passage here.
+        #[arg(long)]
+        trace: Option<PathBuf>,
+        #[arg(long)]
+        json: bool,
     },
     /// List live services and nodes.
     Services {
@@ -597,6 +671,8 @@ fn run(cli: Cli) -> Result<(), String> {
                 json,
                 scene,
                 models,
+                quiet: false,
+                stop: None,
             })?;
             if json {
                 let mut v = serde_json::to_value(&summary).map_err(|e| e.to_string())?;
@@ -618,8 +694,117 @@ fn run(cli: Cli) -> Result<(), String> {
             }
             Ok(())
         }
+        Cmd::InstallUnits {
+            unit_dir,
+            bin_dir,
+            config_dir,
+            user,
+            watchdog,
+            json,
+        } => {
+            let paths = systemd_units::UnitPaths {
+                bin_dir,
+                config_dir,
+                user,
+                watchdog_s: watchdog,
+            };
+            let done = systemd_units::install_units(&unit_dir, &paths)?;
+            if json {
+                println!(
+                    "{}",
+                    serde_json::to_string(&done).map_err(|e| e.to_string())?
+                );
+            } else {
+                for u in &done.units {
+                    println!("wrote {}", done.unit_dir.join(u).display());
+                }
+                for b in &done.missing_binaries {
+                    eprintln!("warning: {} does not exist yet", b.display());
+                }
+                println!(
+                    "next: useradd --system --user-group --groups plugdev {user}; \
+                     systemctl daemon-reload; systemctl enable --now {}",
+                    systemd_units::TARGET,
+                    user = paths.user
+                );
+            }
+            Ok(())
+        }
+        Cmd::Status {
+            target,
+            listen,
+            json,
+        } => {
+            let t = target.observer("status")?;
+            let s = status_cmd::system_status(&t, secs(listen, "--listen")?)?;
+            if json {
+                println!(
+                    "{}",
+                    serde_json::to_string_pretty(&s).map_err(|e| e.to_string())?
+                );
+            } else {
+                status_cmd::print_status(&s);
+            }
+            Ok(())
+        }
+        Cmd::Latency {
+            target,
+            duration,
+            frames,
+            sim,
+            run_config,
+            scene,
+            trace,
+            json,
+        } => {
+            let mut opts = latency_cmd::LatencyOptions {
+                duration: duration.map(|d| secs(d, "--duration")).transpose()?,
+                frames,
+                want_arm: false,
+                trace,
+            };
+            let report = if sim {
+                opts.frames = Some(frames.unwrap_or(300));
+                opts.want_arm = true;
+                opts.duration = Some(opts.duration.unwrap_or(Duration::from_secs(120)));
+                let run_file = run_config.unwrap_or_else(|| target.config_dir().join("sim.toml"));
+                latency_cmd::collect_simulated(run_file, scene, target.prefix.clone(), &opts)?
+            } else {
+                latency_cmd::collect(&target.observer("latency")?, &opts, None)?
+            };
+            if json {
+                println!(
+                    "{}",
+                    serde_json::to_string_pretty(&report).map_err(|e| e.to_string())?
+                );
+            } else {
+                println!(
+                    "latency: {} frames in {:.1} s, {} grasp poses, {} arm commands{}",
+                    report.frames,
+                    report.seconds,
+                    report.grasp_poses,
+                    report.arm_commands,
+                    if report.missing_services.is_empty() {
+                        String::new()
+                    } else {
+                        format!(" (never appeared: {})", report.missing_services.join(", "))
+                    }
+                );
+                latency_book::print_rows(&report.rows);
+                if report.dropped_stamps > 0 {
+                    println!(
+                        "warning: {} stage stamps did not fit their message",
+                        report.dropped_stamps
+                    );
+                }
+                if let (Some(f), Some(n)) = (&report.trace_file, report.trace_spans) {
+                    println!("trace: {f} ({n} spans; open in ui.perfetto.dev or chrome://tracing)");
+                }
+            }
+            Ok(())
+        }
         Cmd::Services { target, json } => {
-            inspect::print_services(&target.transport("inspect")?, json)
+            inspect::print_services(&target.observer("inspect")?, json)
         }
         Cmd::Hz {
             service,

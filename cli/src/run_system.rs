@@ -36,6 +36,10 @@ pub struct RunOptions {
     pub scene: Option<PathBuf>,
     /// Overrides `[run] models`.
     pub models: Option<u32>,
+    /// Print nothing (another command reports: `autodidact latency --sim`).
+    pub quiet: bool,
+    /// Stops the run when set (from another thread).
+    pub stop: Option<std::sync::Arc<std::sync::atomic::AtomicBool>>,
 }
 
 /// A model's distance to the simulator's truth.
@@ -141,10 +145,14 @@ fn spawn(p: &Proc, l: &Launch<'_>) -> Result<ChildGuard, String> {
 /// Lines for people, or JSON objects for programs.
 struct Out {
     json: bool,
+    quiet: bool,
 }
 
 impl Out {
     fn event(&self, event: &str, text: &str, fields: serde_json::Value) {
+        if self.quiet {
+            return;
+        }
         if self.json {
             let mut v = serde_json::json!({ "event": event });
             if let (Some(m), serde_json::Value::Object(f)) = (v.as_object_mut(), fields) {
@@ -377,7 +385,10 @@ pub fn run_system(opts: &RunOptions) -> Result<RunSummary, String> {
         None => None,
     };
     let scene = scene_of(&cfg, &base);
-    let out = Out { json: opts.json };
+    let out = Out {
+        json: opts.json,
+        quiet: opts.quiet,
+    };
     let launch = Launch {
         base: &base,
         transport_file: &transport_file,
@@ -435,6 +446,14 @@ pub fn run_system(opts: &RunOptions) -> Result<RunSummary, String> {
         }
         if opts.duration.is_some_and(|d| start.elapsed() >= d) {
             summary.stopped_by = "duration".into();
+            break;
+        }
+        if opts
+            .stop
+            .as_ref()
+            .is_some_and(|s| s.load(std::sync::atomic::Ordering::Relaxed))
+        {
+            summary.stopped_by = "stopped".into();
             break;
         }
         let now_s = start.elapsed().as_secs_f64();

@@ -299,3 +299,48 @@ pub fn autodidact_json(args: &[&str]) -> serde_json::Value {
     let text = String::from_utf8_lossy(&o.stdout);
     serde_json::from_str(&text).unwrap_or_else(|e| panic!("{e}: {text}"))
 }
+
+/// Writes the configs of a whole simulated system into `dir`: the shipped run file
+/// (`dir/sim.toml`, logs in `dir/logs`) and configs, with the arm sped up, the object slipping
+/// ±`slip_deg` at each release, `views` views per object and the supervisor's library in
+/// `dir/library` (returned).
+pub fn write_sim_system(
+    dir: &Path,
+    prefix: &str,
+    scene: &Path,
+    slip_deg: f64,
+    views: u32,
+) -> PathBuf {
+    let capture = format!(
+        "backend = \"sim\"\nrate_hz = 10.0\n[sim]\nscene = {:?}\narm_config = {:?}\nrelease_turn_noise_deg = {slip_deg:?}\n",
+        scene.display().to_string(),
+        dir.join("arm.toml").display().to_string()
+    );
+    write_configs(dir, prefix, 400_000, &capture);
+    write_fast_arm_configs(dir, "shm:arm", Some(TABLE_ARM_TABLE));
+    let library = dir.join("library");
+    std::fs::write(
+        dir.join("supervisor.toml"),
+        format!(
+            "views = {views}\nmax_retries = 3\nlibrary = {:?}\n[timeouts]\ngrasp_s = 30.0\nretrack_s = 20.0\narm_goal_s = 60.0\nreconstruct_s = 120.0\n",
+            library.display().to_string()
+        ),
+    )
+    .expect("write supervisor.toml");
+    std::fs::copy(
+        repo_config_dir().join("reconstruct.toml"),
+        dir.join("reconstruct.toml"),
+    )
+    .expect("write reconstruct.toml");
+    // The shipped run file, with the capture config above (it names the scene).
+    let run = std::fs::read_to_string(repo_config_dir().join("sim.toml"))
+        .expect("read config/sim.toml")
+        .replace("args = [\"--scene\", \"scenes/table_arm.toml\"]\n", "")
+        .replace("log_dir = \"../logs\"", "log_dir = \"logs\"");
+    assert!(
+        !run.contains("--scene"),
+        "config/sim.toml changed: update write_sim_system"
+    );
+    std::fs::write(dir.join("sim.toml"), run).expect("write sim.toml");
+    library
+}

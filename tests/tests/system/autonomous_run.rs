@@ -35,38 +35,7 @@ struct Setup {
 fn setup(test: &str, scene: &Path) -> Setup {
     let dir = TempDir::new(test);
     let prefix = unique_prefix(test);
-    let d = dir.path();
-    let capture = format!(
-        "backend = \"sim\"\nrate_hz = 10.0\n[sim]\nscene = {:?}\narm_config = {:?}\nrelease_turn_noise_deg = {SLIP_DEG:?}\n",
-        scene.display().to_string(),
-        d.join("arm.toml").display().to_string()
-    );
-    write_configs(d, &prefix, 400_000, &capture);
-    write_fast_arm_configs(d, "shm:arm", Some(TABLE_ARM_TABLE));
-    let library = d.join("library");
-    std::fs::write(
-        d.join("supervisor.toml"),
-        format!(
-            "views = {VIEWS}\nmax_retries = 3\nlibrary = {:?}\n[timeouts]\ngrasp_s = 30.0\nretrack_s = 20.0\narm_goal_s = 60.0\nreconstruct_s = 120.0\n",
-            library.display().to_string()
-        ),
-    )
-    .unwrap();
-    std::fs::copy(
-        repo_config_dir().join("reconstruct.toml"),
-        d.join("reconstruct.toml"),
-    )
-    .unwrap();
-    // The shipped run file, with the capture config above (it names the scene).
-    let run = std::fs::read_to_string(repo_config_dir().join("sim.toml"))
-        .unwrap()
-        .replace("args = [\"--scene\", \"scenes/table_arm.toml\"]\n", "")
-        .replace("log_dir = \"../logs\"", "log_dir = \"logs\"");
-    assert!(
-        !run.contains("--scene"),
-        "sim.toml changed: update this test"
-    );
-    std::fs::write(d.join("sim.toml"), run).unwrap();
+    let library = write_sim_system(dir.path(), &prefix, scene, SLIP_DEG, VIEWS);
     Setup {
         dir,
         prefix,
