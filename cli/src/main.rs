@@ -20,6 +20,7 @@ mod latency_stats;
 mod mesh_cmd;
 mod pictures_cmd;
 mod reconstruct_cmd;
+mod record_cmd;
 mod register_cmd;
 mod run_config;
 mod run_system;
@@ -164,6 +165,27 @@ enum Cmd {
         /// Write a Chrome / Perfetto trace (JSON) of every stage passage here.
         #[arg(long)]
         trace: Option<PathBuf>,
+        #[arg(long)]
+        json: bool,
+    },
+    /// Record every cloud and message of the live system into a folder (camera frames and
+    /// tracked objects as PCDs, messages as JSON lines, with their times), to replay with
+    /// `autodidact-capture --source DIR` at the recorded timing.
+    Record {
+        /// The recording folder (created; must not hold a recording already).
+        #[arg(long)]
+        out: PathBuf,
+        #[command(flatten)]
+        target: Target,
+        /// Stop after this many seconds.
+        #[arg(long)]
+        duration: Option<f64>,
+        /// Stop after this many camera frames (and --linger more seconds for their results).
+        #[arg(long)]
+        frames: Option<u64>,
+        /// Seconds to go on after the last of --frames.
+        #[arg(long, default_value_t = 1.0)]
+        linger: f64,
         #[arg(long)]
         json: bool,
     },
@@ -799,6 +821,42 @@ fn run(cli: Cli) -> Result<(), String> {
                 }
                 if let (Some(f), Some(n)) = (&report.trace_file, report.trace_spans) {
                     println!("trace: {f} ({n} spans; open in ui.perfetto.dev or chrome://tracing)");
+                }
+            }
+            Ok(())
+        }
+        Cmd::Record {
+            out,
+            target,
+            duration,
+            frames,
+            linger,
+            json,
+        } => {
+            let t = target.observer("record")?;
+            let r = record_cmd::record(
+                &t,
+                &record_cmd::RecordOptions {
+                    out: out.clone(),
+                    duration: duration.map(|d| secs(d, "--duration")).transpose()?,
+                    frames,
+                    linger: secs(linger, "--linger")?,
+                },
+            )?;
+            if json {
+                println!("{}", serde_json::to_string(&r).map_err(|e| e.to_string())?);
+            } else {
+                println!(
+                    "recorded {:.1} s into {} (stopped by {}):",
+                    r.seconds,
+                    out.display(),
+                    r.stopped_by
+                );
+                for s in &r.services {
+                    println!(
+                        "  {:<22} {:>7} messages, {} lost, {} dropped",
+                        s.service, s.messages, s.lost, s.dropped
+                    );
                 }
             }
             Ok(())

@@ -61,7 +61,7 @@ impl StageId {
 }
 
 /// One stage's passage: input arrived at `in_ns`, output left at `out_ns`.
-#[derive(Debug, Default, Clone, Copy, PartialEq, Eq, ZeroCopySend)]
+#[derive(Debug, Default, Clone, Copy, PartialEq, Eq, ZeroCopySend, serde::Serialize)]
 #[type_name("autodidact::StageStamp")]
 #[repr(C)]
 pub struct StageStamp {
@@ -92,6 +92,17 @@ pub struct StageStamps {
     /// Stamps that did not fit: counted, so a profile shows the trace is incomplete.
     dropped: u32,
     entries: [StageStamp; MAX_STAGES],
+}
+
+/// As the recorded stamps and the dropped count (the empty slots are not data).
+impl serde::Serialize for StageStamps {
+    fn serialize<S: serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        use serde::ser::SerializeStruct;
+        let mut st = s.serialize_struct("StageStamps", 2)?;
+        st.serialize_field("stamps", self.as_slice())?;
+        st.serialize_field("dropped", &self.dropped)?;
+        st.end()
+    }
 }
 
 /// A stamp could not be recorded because all [`MAX_STAGES`] slots are taken.
@@ -176,7 +187,7 @@ impl FrameId {
 }
 
 /// Header of every point cloud message (the user header of a `[PointXYZRGB]` service).
-#[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
+#[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend, serde::Serialize)]
 #[type_name("autodidact::CloudHeader")]
 #[repr(C)]
 pub struct CloudHeader {

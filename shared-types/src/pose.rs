@@ -6,7 +6,7 @@ use nalgebra::{Isometry3, Quaternion, Translation3, UnitQuaternion, Vector3};
 
 /// Translation in metres and a unit quaternion `[x, y, z, w]`: the pose of a child frame
 /// (e.g. the camera) expressed in a parent frame (e.g. the robot base).
-#[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
+#[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend, serde::Serialize)]
 #[type_name("autodidact::Pose")]
 #[repr(C)]
 pub struct Pose {

@@ -122,7 +122,14 @@ pub fn run_capture(
         // As fast as possible still asks the waiter (a zero wait), so a termination request
         // is seen between frames.
         let now = monotonic_ns();
-        let due = schedule.next_due(now).unwrap_or(now);
+        if schedule.needs_origin() && frame.origin_stamp_ns == 0 {
+            return Err(CaptureError::NoRecordedTime {
+                file: frame.origin.clone(),
+            });
+        }
+        let due = schedule
+            .due_for_recorded(now, frame.origin_stamp_ns)
+            .unwrap_or(now);
         if waiter.wait_until(due) == Proceed::Stop {
             stats.stopped = true;
             break;

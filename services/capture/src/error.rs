@@ -23,6 +23,14 @@ pub enum CaptureError {
         capacity: usize,
     },
 
+    /// Recorded timing needs each file's time, from its name (`…_<unix µs>.pcd` or PCL's
+    /// `frame_<date>T<time>.pcd`).
+    #[error(
+        "{file}: replay.timing = \"recorded\" but the file name holds no time \
+         (expected …_<16-digit Unix µs>.pcd or frame_YYYYMMDDTHHMMSS.ffffff.pcd)"
+    )]
+    NoRecordedTime { file: PathBuf },
+
     /// A frame with no points at all: nothing downstream can use it.
     #[error("{file}: the cloud is empty")]
     Empty { file: PathBuf },

@@ -14,7 +14,7 @@ use capture::source::FrameSource;
 use capture::{CaptureSettings, run_capture};
 use clap::Parser;
 use shared_types::StageId;
-use shared_types::config::{self, Backend, CaptureConfig, InputFrame};
+use shared_types::config::{self, Backend, CaptureConfig, InputFrame, ReplayConfig, ReplayTiming};
 use tracing::info;
 use transport::{
     CloudPublisher, CloudPublisherOptions, Delivery, Health, LabelPublisher, Transport,
@@ -38,9 +38,13 @@ struct Args {
     /// Simulate this scene file (switches to the sim backend).
     #[arg(long, conflicts_with = "source")]
     scene: Option<PathBuf>,
-    /// Replay source (file, folder or glob), overriding replay.source.
+    /// Replay source (file, folder or glob), overriding replay.source. A folder written by
+    /// `autodidact record` plays its camera frames at the recorded timing.
     #[arg(long)]
     source: Option<PathBuf>,
+    /// Replay pacing: rate (rate_hz) or recorded (the times in the file names).
+    #[arg(long, value_parser = ["rate", "recorded"])]
+    timing: Option<String>,
     /// Frames per second, overriding rate_hz.
     #[arg(long, conflicts_with = "afap")]
     rate: Option<f64>,
@@ -78,18 +82,22 @@ fn run(args: Args) -> Result<(), transport::service_main::MainError> {
         cfg.sim.arm_config = config::resolve_relative(&config_file, &cfg.sim.arm_config);
     }
     apply_overrides(&mut cfg, &args);
+    if cfg.backend == Backend::Replay {
+        use_recording(&mut cfg.replay);
+    }
     let mut v = config::Validator::default();
     config::Validate::validate(&cfg, &mut v);
     v.finish(&PathBuf::from("command line"))?;
 
     let transport = Transport::from_file("capture", &transport_file, args.prefix.as_deref())?;
 
-    let pacing = match cfg.rate_hz {
-        Some(hz) => Pacing::Rate { hz },
-        None => Pacing::AsFastAsPossible,
+    let pacing = match (cfg.backend, cfg.replay.timing, cfg.rate_hz) {
+        (Backend::Replay, ReplayTiming::Recorded, _) => Pacing::Recorded,
+        (_, _, Some(hz)) => Pacing::Rate { hz },
+        (_, _, None) => Pacing::AsFastAsPossible,
     };
     let delivery = match pacing {
-        Pacing::Rate { .. } => Delivery::Latest,
+        Pacing::Rate { .. } | Pacing::Recorded => Delivery::Latest,
         Pacing::AsFastAsPossible => Delivery::Lossless,
     };
     let mut source = open_source(&cfg, &transport_file, args.prefix.as_deref())?;
@@ -204,6 +212,19 @@ fn open_source(
     })
 }
 
+/// A folder written by `autodidact record`: its camera frames, in the base frame (capture
+/// recorded them after the extrinsics), at the recorded timing.
+fn use_recording(replay: &mut ReplayConfig) {
+    if !replay.source.join("recording.json").is_file() {
+        return;
+    }
+    let frames = replay.source.join("camera_points");
+    info!(recording = %replay.source.display(), "replaying a recording: its camera frames, base frame, recorded timing");
+    replay.source = frames;
+    replay.input_frame = InputFrame::Base;
+    replay.timing = ReplayTiming::Recorded;
+}
+
 fn apply_overrides(cfg: &mut CaptureConfig, args: &Args) {
     if let Some(s) = &args.source {
         cfg.replay.source = s.clone();
@@ -222,6 +243,11 @@ fn apply_overrides(cfg: &mut CaptureConfig, args: &Args) {
     }
     if let Some(n) = args.wait_for_subscribers {
         cfg.wait_for_subscribers = n;
+    }
+    match args.timing.as_deref() {
+        Some("recorded") => cfg.replay.timing = ReplayTiming::Recorded,
+        Some("rate") => cfg.replay.timing = ReplayTiming::Rate,
+        _ => {}
     }
     match args.input_frame.as_deref() {
         Some("camera") => cfg.replay.input_frame = InputFrame::Camera,

@@ -11,6 +11,8 @@ pub enum Pacing {
     Rate { hz: f64 },
     /// No waiting: the transport's back-pressure paces the producer.
     AsFastAsPossible,
+    /// As far apart as the frames were recorded (their origin stamps).
+    Recorded,
 }
 
 /// The schedule of one run.
@@ -18,6 +20,10 @@ pub enum Pacing {
 pub struct Schedule {
     period_ns: Option<u64>,
     next_ns: Option<u64>,
+    recorded: bool,
+    /// Recorded timing: (local time, origin stamp) of the frame the schedule is anchored to.
+    anchor: Option<(u64, u64)>,
+    last_origin_ns: u64,
     /// Slots given up because a frame was more than a period late.
     pub overruns: u64,
 }
@@ -26,13 +32,42 @@ impl Schedule {
     pub fn new(pacing: Pacing) -> Self {
         let period_ns = match pacing {
             Pacing::Rate { hz } => Some((1e9 / hz).round().max(1.0) as u64),
-            Pacing::AsFastAsPossible => None,
+            Pacing::AsFastAsPossible | Pacing::Recorded => None,
         };
         Self {
             period_ns,
             next_ns: None,
+            recorded: pacing == Pacing::Recorded,
+            anchor: None,
+            last_origin_ns: 0,
             overruns: 0,
         }
+    }
+
+    /// The time (monotonic ns) a frame recorded at `origin_ns` (Unix ns) is due: as long
+    /// after the first frame as it was recorded after it. A frame late by more than 100 ms
+    /// goes at once and is counted, but none is skipped (a replay must hand downstream every
+    /// frame it recorded). A recording that starts again (a loop) re-anchors. Without
+    /// recorded timing this is [`Self::next_due`].
+    pub fn due_for_recorded(&mut self, now_ns: u64, origin_ns: u64) -> Option<u64> {
+        if !self.recorded {
+            return self.next_due(now_ns);
+        }
+        let anchor = match self.anchor {
+            Some(a) if origin_ns >= self.last_origin_ns => a,
+            _ => *self.anchor.insert((now_ns, origin_ns)),
+        };
+        self.last_origin_ns = origin_ns;
+        let due = anchor.0 + (origin_ns - anchor.1);
+        if now_ns > due + 100_000_000 {
+            self.overruns += 1;
+        }
+        Some(due.max(now_ns))
+    }
+
+    /// Whether frames need their origin stamps ([`Pacing::Recorded`]).
+    pub fn needs_origin(&self) -> bool {
+        self.recorded
     }
 
     /// The time (monotonic ns) the next frame is due, given `now_ns`; `None` = now.
@@ -71,6 +106,34 @@ mod tests {
         assert_eq!(s.next_due(65_000_000), Some(65_000_000));
         assert_eq!(s.overruns, 5);
         assert_eq!(s.next_due(65_000_000), Some(75_000_000));
+    }
+
+    #[test]
+    fn recorded_timing_keeps_the_recorded_gaps_and_skips_nothing() {
+        let mut s = Schedule::new(Pacing::Recorded);
+        let t0 = 1_700_000_000_000_000_000;
+        assert_eq!(s.due_for_recorded(1_000, t0), Some(1_000));
+        // Recorded 100 ms and 250 ms after the first frame.
+        assert_eq!(
+            s.due_for_recorded(5_000, t0 + 100_000_000),
+            Some(100_001_000)
+        );
+        assert_eq!(
+            s.due_for_recorded(100_002_000, t0 + 250_000_000),
+            Some(250_001_000)
+        );
+        // Half a second late: at once, counted, not skipped.
+        assert_eq!(
+            s.due_for_recorded(800_000_000, t0 + 300_000_000),
+            Some(800_000_000)
+        );
+        assert_eq!(s.overruns, 1);
+        // The recording starts again: anchored anew.
+        assert_eq!(s.due_for_recorded(900_000_000, t0), Some(900_000_000));
+        assert_eq!(
+            s.due_for_recorded(900_000_000, t0 + 40_000_000),
+            Some(940_000_000)
+        );
     }
 
     #[test]

@@ -80,6 +80,9 @@ pub struct ReplayConfig {
     /// Frame the files' points are in. `camera`: transformed into the base frame with
     /// `extrinsics`. `base`: published as they are.
     pub input_frame: InputFrame,
+    /// When frames go out: `rate` (at `rate_hz`, or as fast as taken) or `recorded` (as far
+    /// apart as the times in the file names say: a recording plays at its own timing).
+    pub timing: ReplayTiming,
 }
 
 impl Default for ReplayConfig {
@@ -88,8 +91,17 @@ impl Default for ReplayConfig {
             source: PathBuf::new(),
             loop_playback: false,
             input_frame: InputFrame::Camera,
+            timing: ReplayTiming::Rate,
         }
     }
+}
+
+/// How a replay is paced.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum ReplayTiming {
+    Rate,
+    Recorded,
 }
 
 /// The simulated Kinect.

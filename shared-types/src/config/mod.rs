@@ -14,7 +14,7 @@ pub mod transport;
 
 pub use capture::{
     Backend, CaptureConfig, Extrinsics, InputFrame, KinectDepthMode, KinectSourceConfig,
-    ReplayConfig, SimConfig,
+    ReplayConfig, ReplayTiming, SimConfig,
 };
 pub use transport::{CloudTransportConfig, TransportConfig};
 

@@ -224,7 +224,7 @@ pub struct ArmGoalReply {
 }
 
 /// `arm/state`, published periodically and on every step change.
-#[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
+#[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend, serde::Serialize)]
 #[type_name("autodidact::ArmState")]
 #[repr(C)]
 pub struct ArmState {

@@ -73,7 +73,7 @@ impl GraspPath {
 }
 
 /// `grasp/pose`: a grasp for the tracked object, base frame.
-#[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
+#[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend, serde::Serialize)]
 #[type_name("autodidact::GraspResult")]
 #[repr(C)]
 pub struct GraspResult {

@@ -22,7 +22,7 @@ pub const PUBLISH_PERIOD_NS: u64 = 1_000_000_000;
 pub const STALE_AFTER_NS: u64 = 3 * PUBLISH_PERIOD_NS;
 
 /// One process's account of itself.
-#[derive(Debug, Default, Clone, Copy, PartialEq, ZeroCopySend)]
+#[derive(Debug, Default, Clone, Copy, PartialEq, ZeroCopySend, serde::Serialize)]
 #[type_name("autodidact::ProcessHealth")]
 #[repr(C)]
 pub struct ProcessHealth {

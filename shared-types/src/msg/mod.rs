@@ -19,7 +19,7 @@ pub mod tracked;
 pub mod truth;
 
 /// Where a message came from: the cloud it was computed from, and the stages it passed.
-#[derive(Debug, Default, Clone, Copy, PartialEq, Eq, ZeroCopySend)]
+#[derive(Debug, Default, Clone, Copy, PartialEq, Eq, ZeroCopySend, serde::Serialize)]
 #[type_name("autodidact::Trace")]
 #[repr(C)]
 pub struct Trace {
@@ -80,6 +80,13 @@ impl<const N: usize> FixedText<N> {
     pub fn as_str(&self) -> std::borrow::Cow<'_, str> {
         let len = (self.len as usize).min(N);
         String::from_utf8_lossy(&self.bytes[..len])
+    }
+}
+
+/// As the string it holds (recordings, JSON output).
+impl<const N: usize> serde::Serialize for FixedText<N> {
+    fn serialize<S: serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        s.serialize_str(&self.as_str())
     }
 }
 

@@ -70,7 +70,7 @@ impl ReconstructPhase {
 }
 
 /// `reconstruct/status`: published on every change of a job and once a second.
-#[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
+#[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend, serde::Serialize)]
 #[type_name("autodidact::ReconstructStatus")]
 #[repr(C)]
 pub struct ReconstructStatus {

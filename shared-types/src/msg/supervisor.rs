@@ -60,7 +60,7 @@ impl SupervisorPhase {
 }
 
 /// `supervisor/state`.
-#[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
+#[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend, serde::Serialize)]
 #[type_name("autodidact::SupervisorState")]
 #[repr(C)]
 pub struct SupervisorState {

@@ -36,7 +36,7 @@ impl TrackStatus {
 }
 
 /// Summary of one segmented object (a Euclidean cluster above the table), base frame.
-#[derive(Debug, Default, Clone, Copy, PartialEq, ZeroCopySend)]
+#[derive(Debug, Default, Clone, Copy, PartialEq, ZeroCopySend, serde::Serialize)]
 #[type_name("autodidact::ObjectSummary")]
 #[repr(C)]
 pub struct ObjectSummary {
@@ -71,6 +71,18 @@ impl Default for ObjectList {
     }
 }
 
+/// As the trace, the objects it holds and the dropped count.
+impl serde::Serialize for ObjectList {
+    fn serialize<S: serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        use serde::ser::SerializeStruct;
+        let mut st = s.serialize_struct("ObjectList", 3)?;
+        st.serialize_field("trace", &self.trace)?;
+        st.serialize_field("objects", self.as_slice())?;
+        st.serialize_field("dropped", &self.dropped)?;
+        st.end()
+    }
+}
+
 impl ObjectList {
     /// Adds an object; past capacity it is counted in `dropped` and `false` is returned.
     pub fn push(&mut self, object: ObjectSummary) -> bool {
@@ -95,7 +107,7 @@ impl ObjectList {
 /// from the raw frame ("preprocessing 2", thesis 1.2.6), `full_resolution_points` points,
 /// then the low-resolution (downsampled, smoothed) cluster the tracker followed,
 /// `low_resolution_points` points. `cloud.width` is their sum, `cloud.height` 1.
-#[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
+#[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend, serde::Serialize)]
 #[type_name("autodidact::TrackedHeader")]
 #[repr(C)]
 pub struct TrackedHeader {

@@ -15,6 +15,7 @@ mod latency_status;
 mod mesh_cli;
 mod perception_service;
 mod pictures;
+mod record_replay;
 mod register_cli;
 mod repository;
 mod schunk_sim;
