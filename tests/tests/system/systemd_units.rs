@@ -80,3 +80,74 @@ fn installed_units_pass_systemd_analyze_verify() {
     assert!(!o.status.success(), "a missing binary passed verify");
     assert!(String::from_utf8_lossy(&o.stderr).contains("autodidact-nope"));
 }
+
+/// What systemd would hear from a `Type=notify` service with a watchdog: a datagram socket
+/// as `NOTIFY_SOCKET`, the reconstruction process started on it as systemd starts it.
+#[test]
+fn a_service_reports_ready_feeds_the_watchdog_and_says_when_it_stops() {
+    use std::os::unix::net::UnixDatagram;
+    use std::time::{Duration, Instant};
+
+    let dir = TempDir::new("sd_notify");
+    let socket = dir.path().join("notify.sock");
+    let listener = UnixDatagram::bind(&socket).unwrap();
+    listener
+        .set_read_timeout(Some(Duration::from_millis(200)))
+        .unwrap();
+    let prefix = autodidact_tests::unique_prefix("sd_notify");
+    let mut service = autodidact_tests::ChildGuard::spawn(
+        "autodidact-reconstruct",
+        Command::new(bin("autodidact-reconstruct"))
+            .arg("--config")
+            .arg(repo_config_dir().join("reconstruct.toml"))
+            .args(["--prefix", &prefix])
+            .env("NOTIFY_SOCKET", &socket)
+            // 400 ms: fed every 200 ms from the main loop.
+            .env("WATCHDOG_USEC", "400000")
+            .env_remove("WATCHDOG_PID")
+            .stdout(std::process::Stdio::null())
+            .stderr(std::fs::File::create(dir.path().join("reconstruct.log")).unwrap()),
+    )
+    .unwrap();
+    let mut heard: Vec<String> = Vec::new();
+    let mut buf = [0u8; 4096];
+    let listen = |heard: &mut Vec<String>, until: Instant, buf: &mut [u8]| {
+        while Instant::now() < until {
+            if let Ok(n) = listener.recv(buf) {
+                heard.extend(
+                    String::from_utf8_lossy(&buf[..n])
+                        .lines()
+                        .map(str::to_string),
+                );
+            }
+        }
+    };
+    listen(
+        &mut heard,
+        Instant::now() + Duration::from_secs(3),
+        &mut buf,
+    );
+    let log = || std::fs::read_to_string(dir.path().join("reconstruct.log")).unwrap_or_default();
+    let ready = heard.iter().position(|l| l == "READY=1");
+    assert!(ready.is_some(), "no READY=1: {heard:?}\n{}", log());
+    assert!(heard.iter().any(|l| l == "STATUS=idle"), "{heard:?}");
+    let feeds = heard.iter().filter(|l| *l == "WATCHDOG=1").count();
+    // About 15 in 3 s after start-up; well above what a stalled loop would send.
+    assert!(feeds >= 5, "{feeds} watchdog feeds in 3 s: {heard:?}");
+    assert!(
+        heard.iter().position(|l| l == "WATCHDOG=1") > ready,
+        "the watchdog was fed before READY=1: {heard:?}"
+    );
+    // A clean stop says so (systemd does not count it as a failure).
+    let status = service
+        .terminate(Duration::from_secs(10))
+        .expect("stops on SIGTERM");
+    assert!(status.success(), "{status}\n{}", log());
+    listen(
+        &mut heard,
+        Instant::now() + Duration::from_millis(300),
+        &mut buf,
+    );
+    assert!(heard.iter().any(|l| l == "STOPPING=1"), "{heard:?}");
+    autodidact_tests::remove_prefix_leftovers(&prefix);
+}
