@@ -195,9 +195,7 @@ impl Wiring {
         if self.session.is_none() {
             let name = format!(
                 "{}_track{}",
-                std::time::SystemTime::now()
-                    .duration_since(std::time::UNIX_EPOCH)
-                    .map_or(0, |d| d.as_secs()),
+                shared_types::clock::realtime_ns() / 1_000_000_000,
                 l.seen.track_id
             );
             match Session::create(
@@ -295,7 +293,13 @@ impl Wiring {
             request_id,
             session_dir: text,
         };
-        match self.reconstruct.request(request, Duration::from_secs(1)) {
+        // The server answers at once (its loop serves every 20 ms); a short wait keeps the
+        // heartbeat (every 100 ms, the arm's timeout 500 ms) going when no server is up. A
+        // miss is asked again after RECONSTRUCT_RETRY.
+        match self
+            .reconstruct
+            .request(request, Duration::from_millis(250))
+        {
             Ok(r) if r.accepted == 1 => {
                 info!(request = request_id, session = %dir.display(), "reconstruction accepted");
                 if let Some(j) = &mut self.job {
@@ -538,6 +542,7 @@ fn run(args: Args) -> Result<(), MainError> {
                 status,
                 track_id: h.object.track_id,
                 full_points: h.full_resolution_points,
+                centroid_m: h.object.centroid_m,
             };
             if status == TrackStatus::Tracking
                 && let Some((full, low)) = h.split(s.points())

@@ -17,6 +17,11 @@ use crate::machine::{Event, Machine, State};
 /// How long a new goal may take to appear in `arm/state` (ns).
 const GOAL_GRACE_NS: u64 = 2_000_000_000;
 
+/// A new track this close (across the vertical, m) to where the timeline's object was last
+/// tracked is that object again: the tracker lost it (the arm hid it, or it moved when put
+/// down) and locked it under a new id.
+pub const RELOCK_RADIUS_M: f32 = 0.05;
+
 /// The latest tracked frame's summary.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct TrackedSeen {
@@ -24,6 +29,8 @@ pub struct TrackedSeen {
     pub status: TrackStatus,
     pub track_id: u32,
     pub full_points: u32,
+    /// The tracked object's centroid (base frame, m).
+    pub centroid_m: [f32; 3],
 }
 
 /// The latest grasp answer.
@@ -48,6 +55,8 @@ pub struct Observer {
     pub refusals: u32,
     /// The track of the timeline (0 until locked).
     pub track_id: u32,
+    /// Where the timeline's object was last tracked while at rest (x, y in the base frame).
+    pub object_xy: Option<[f32; 2]>,
     /// Capture stamp of the last grasp answer counted (each frame counts once).
     last_grasp_ns: u64,
 }
@@ -71,6 +80,28 @@ impl Observer {
         self.refusals = 0;
     }
 
+    /// Keeps the timeline's track: where its object rests, and a new track id for it when
+    /// the tracker re-locked it there (its grasps would otherwise be ignored until the
+    /// grasp timeout gave the object up).
+    fn follow_relock(&mut self, t: &TrackedSeen) {
+        let xy = [t.centroid_m[0], t.centroid_m[1]];
+        if t.track_id == self.track_id || self.track_id == 0 {
+            self.object_xy = Some(xy);
+            return;
+        }
+        if let Some(at) = self.object_xy
+            && (at[0] - xy[0]).hypot(at[1] - xy[1]) <= RELOCK_RADIUS_M
+        {
+            tracing::info!(
+                from = self.track_id,
+                to = t.track_id,
+                "the object was re-locked under a new track id"
+            );
+            self.track_id = t.track_id;
+            self.object_xy = Some(xy);
+        }
+    }
+
     fn timed_out(&self, now_ns: u64, limit_ns: u64) -> bool {
         now_ns.saturating_sub(self.waiting_since_ns) > limit_ns
     }
@@ -91,6 +122,12 @@ impl Observer {
             && machine.state() != State::ArmFault
         {
             return Some(Event::ArmFault);
+        }
+        if matches!(machine.state(), State::AwaitGrasp | State::AwaitView)
+            && let Some(t) = tracked
+            && t.status == TrackStatus::Tracking
+        {
+            self.follow_relock(t);
         }
         match machine.state() {
             State::WaitObject | State::AwaitGrasp => {
@@ -229,6 +266,7 @@ mod tests {
             status,
             track_id: 4,
             full_points: 900,
+            centroid_m: [0.6, -0.2, 0.55],
         }
     }
 
@@ -303,6 +341,58 @@ mod tests {
             o.event(&m, None, Some(&fresh), Some(&idle), 104 * S, &limits()),
             Some(Event::GraspReady)
         );
+    }
+
+    #[test]
+    fn the_object_relocked_where_it_rests_keeps_its_timeline_another_does_not() {
+        // After view 1: waiting for a grasp of track 4.
+        let mut m = Machine::new(8, 2);
+        for e in [
+            Event::GraspReady,
+            Event::ArmDone,
+            Event::FreshView,
+            Event::ViewStored,
+        ] {
+            m.handle(e).unwrap();
+        }
+        assert_eq!(m.state(), State::AwaitGrasp);
+        let mut o = Observer {
+            track_id: 4,
+            ..Default::default()
+        };
+        o.restart_wait(100 * S);
+        let here = tracked(101 * S, TrackStatus::Tracking);
+        assert_eq!(
+            o.event(&m, Some(&here), None, None, 101 * S, &limits()),
+            None
+        );
+        assert_eq!(o.object_xy, Some([0.6, -0.2]));
+        // Elsewhere on the table a new track: another object, its grasps do not count.
+        let mut other = tracked(102 * S, TrackStatus::Tracking);
+        other.track_id = 5;
+        other.centroid_m = [0.8, 0.1, 0.55];
+        let g5 = GraspSeen {
+            track_id: 5,
+            ..grasp(102 * S, GraspVerdict::Valid)
+        };
+        assert_eq!(
+            o.event(&m, Some(&other), Some(&g5), None, 102 * S, &limits()),
+            None
+        );
+        assert_eq!(o.track_id, 4);
+        // The same object 2 cm from where it rested, re-locked as track 6: its grasp counts.
+        let mut relocked = tracked(103 * S, TrackStatus::Tracking);
+        relocked.track_id = 6;
+        relocked.centroid_m = [0.62, -0.2, 0.55];
+        let g6 = GraspSeen {
+            track_id: 6,
+            ..grasp(103 * S, GraspVerdict::Valid)
+        };
+        assert_eq!(
+            o.event(&m, Some(&relocked), Some(&g6), None, 103 * S, &limits()),
+            Some(Event::GraspReady)
+        );
+        assert_eq!(o.track_id, 6);
     }
 
     #[test]

@@ -97,12 +97,6 @@ fn write_atomically(
     Ok(())
 }
 
-fn unix_ns() -> u64 {
-    std::time::SystemTime::now()
-        .duration_since(std::time::UNIX_EPOCH)
-        .map_or(0, |d| d.as_nanos() as u64)
-}
-
 impl Session {
     /// A new session folder `root/sessions/<name>` for `views_total` views.
     pub fn create(
@@ -240,7 +234,7 @@ impl Session {
         entry.low = format!("view_{:02}_low.pcd", entry.index);
         entry.full_points = clouds.full.len();
         entry.low_points = clouds.low.len();
-        entry.stored_unix_ns = unix_ns();
+        entry.stored_unix_ns = shared_types::clock::realtime_ns();
         for (name, cloud) in [(&entry.full, clouds.full), (&entry.low, clouds.low)] {
             let path = self.dir.join(name);
             write_atomically(&path, |w| {
