@@ -64,23 +64,22 @@ impl Target {
             .unwrap_or_else(transport::default_config_dir)
     }
 
-    fn transport(&self, node: &str) -> Result<transport::Transport, String> {
-        let cfg = transport::load_config(
+    fn transport_config(&self) -> Result<shared_types::config::TransportConfig, String> {
+        transport::load_config(
             &self.config_dir().join("transport.toml"),
             self.prefix.as_deref(),
         )
-        .map_err(|e| e.to_string())?;
-        transport::Transport::open(node, &cfg).map_err(|e| e.to_string())
+        .map_err(|e| e.to_string())
+    }
+
+    fn transport(&self, node: &str) -> Result<transport::Transport, String> {
+        transport::Transport::open(node, &self.transport_config()?).map_err(|e| e.to_string())
     }
 
     /// A node that leaves dead nodes in place, for the tools that report them.
     fn observer(&self, node: &str) -> Result<transport::Transport, String> {
-        let cfg = transport::load_config(
-            &self.config_dir().join("transport.toml"),
-            self.prefix.as_deref(),
-        )
-        .map_err(|e| e.to_string())?;
-        transport::Transport::open_observer(node, &cfg).map_err(|e| e.to_string())
+        transport::Transport::open_observer(node, &self.transport_config()?)
+            .map_err(|e| e.to_string())
     }
 }
 

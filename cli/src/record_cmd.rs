@@ -334,10 +334,7 @@ pub fn record(t: &Transport, opts: &RecordOptions) -> Result<Recording, String> 
         std::fs::create_dir_all(&d).map_err(|e| format!("{}: {e}", d.display()))?;
     }
     let started_mono_ns = monotonic_ns();
-    let started_unix_ns = std::time::SystemTime::now()
-        .duration_since(std::time::UNIX_EPOCH)
-        .map(|d| d.as_nanos() as u64)
-        .unwrap_or(0);
+    let started_unix_ns = shared_types::clock::realtime_ns();
     let clock = Clock {
         offset: started_unix_ns as i128 - started_mono_ns as i128,
     };

@@ -21,7 +21,7 @@ use shared_types::msg::reconstruct::{ReconstructPhase, ReconstructStatus};
 use shared_types::msg::supervisor::SupervisorState;
 use shared_types::pose::Pose;
 use shared_types::services::{CAMERA_POINTS, RECONSTRUCT_STATUS, SIM_TRUTH, SUPERVISOR_STATE};
-use shared_types::session::{MANIFEST_FILE, Manifest};
+use shared_types::session::Manifest;
 use transport::{CloudSubscriber, LabelSubscriber, MessageSubscriber, Transport};
 
 use crate::run_config::{ProcessEntry, RestartBudget, RunConfig};
@@ -176,11 +176,16 @@ struct TruthLog {
 const TRUTH_FRAMES: usize = 27_000;
 
 impl TruthLog {
-    fn record(&mut self, sequence: u64, objects: Vec<(u32, Pose)>) {
-        if self.frames.len() == TRUTH_FRAMES {
-            self.frames.pop_front();
-        }
-        self.frames.push_back((sequence, objects));
+    fn record(&mut self, sequence: u64, objects: impl Iterator<Item = (u32, Pose)>) {
+        // Full: the oldest frame's vector is reused, so a long run stops allocating.
+        let mut v = if self.frames.len() == TRUTH_FRAMES {
+            self.frames.pop_front().map(|(_, v)| v).unwrap_or_default()
+        } else {
+            Vec::new()
+        };
+        v.clear();
+        v.extend(objects);
+        self.frames.push_back((sequence, v));
     }
 
     /// The object of frame `sequence` standing nearest (across the vertical) to `centroid`.
@@ -219,14 +224,12 @@ fn scene_of(cfg: &RunConfig, base: &Path) -> Option<PathBuf> {
 /// Scores a model against the scene's truth; the reason when it cannot.
 fn score(
     model_dir: &Path,
-    session_dir: &Path,
+    manifest: Result<&Manifest, &String>,
     scene: Option<&Path>,
     truth: &TruthLog,
 ) -> Result<TruthScore, String> {
     let scene = scene.ok_or("not simulated")?;
-    let text = std::fs::read_to_string(session_dir.join(MANIFEST_FILE))
-        .map_err(|e| format!("{}: {e}", session_dir.display()))?;
-    let m: Manifest = serde_json::from_str(&text).map_err(|e| e.to_string())?;
+    let m = manifest.map_err(String::clone)?;
     let first = m.views.first().ok_or("the session has no views")?;
     let (label, pose) = truth
         .nearest(first.cloud_sequence, first.centroid_m)
@@ -302,12 +305,6 @@ fn score(
 /// Seconds since `start` of a wall-clock stamp (ns since the Unix epoch).
 fn since(start_unix_ns: u64, stamp_unix_ns: u64) -> Option<f64> {
     (stamp_unix_ns >= start_unix_ns).then(|| (stamp_unix_ns - start_unix_ns) as f64 * 1e-9)
-}
-
-fn unix_ns() -> u64 {
-    std::time::SystemTime::now()
-        .duration_since(std::time::UNIX_EPOCH)
-        .map_or(0, |d| d.as_nanos() as u64)
 }
 
 /// Lazily opened subscribers: the services appear as their processes start.
@@ -397,7 +394,7 @@ pub fn run_system(opts: &RunOptions) -> Result<RunSummary, String> {
     };
     let t = Transport::open("run", &transport_cfg).map_err(|e| e.to_string())?;
     let start = Instant::now();
-    let start_unix = unix_ns();
+    let start_unix = shared_types::clock::realtime_ns();
     for p in &mut procs {
         let child = spawn(p, &launch)?;
         out.event(
@@ -531,7 +528,7 @@ pub fn run_system(opts: &RunOptions) -> Result<RunSummary, String> {
                 let h = s.header();
                 truth.record(
                     h.cloud_sequence,
-                    h.objects().iter().map(|o| (o.label, o.pose)).collect(),
+                    h.objects().iter().map(|o| (o.label, o.pose)),
                 );
             }
         }
@@ -592,17 +589,16 @@ pub fn run_system(opts: &RunOptions) -> Result<RunSummary, String> {
                 continue;
             }
             let model_dir = PathBuf::from(s.model_dir.as_str().as_ref());
+            // Read once: the score and the view times both come from it.
+            let manifest =
+                reconstruct::session_job::read_manifest(&session_dir).map_err(|e| e.to_string());
             let (truth_score, truth_note) =
-                match score(&model_dir, &session_dir, scene.as_deref(), &truth) {
+                match score(&model_dir, manifest.as_ref(), scene.as_deref(), &truth) {
                     Ok(t) => (Some(t), None),
                     Err(e) => (None, Some(e)),
                 };
-            let manifest: Option<Manifest> =
-                std::fs::read_to_string(session_dir.join(MANIFEST_FILE))
-                    .ok()
-                    .and_then(|t| serde_json::from_str(&t).ok());
             let view_s = |last: bool| {
-                let m = manifest.as_ref()?;
+                let m = manifest.as_ref().ok()?;
                 let v = if last {
                     m.views.last()
                 } else {

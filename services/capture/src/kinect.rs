@@ -30,7 +30,7 @@
 //! capture loop applies `[extrinsics]`.
 
 use std::path::PathBuf;
-use std::time::{Duration, SystemTime, UNIX_EPOCH};
+use std::time::Duration;
 
 use cloud_io::{PointCloud, Viewpoint};
 use shared_types::PointXYZRGB;
@@ -245,12 +245,6 @@ impl KinectSource {
     }
 }
 
-fn unix_now_ns() -> u64 {
-    SystemTime::now()
-        .duration_since(UNIX_EPOCH)
-        .map_or(0, |d| u64::try_from(d.as_nanos()).unwrap_or(u64::MAX))
-}
-
 impl FrameSource for KinectSource {
     fn next_frame(&mut self) -> Result<Option<Frame>, CaptureError> {
         loop {
@@ -291,7 +285,7 @@ impl FrameSource for KinectSource {
                     return Ok(Some(Frame {
                         cloud,
                         origin: PathBuf::from(format!("kinect:{}", self.index)),
-                        origin_stamp_ns: unix_now_ns(),
+                        origin_stamp_ns: shared_types::clock::realtime_ns(),
                         truth: None,
                     }));
                 }

@@ -263,12 +263,6 @@ pub fn read_record(model_dir: &Path) -> Option<ModelRecord> {
     serde_json::from_str(&text).ok()
 }
 
-fn unix_ns() -> u64 {
-    std::time::SystemTime::now()
-        .duration_since(std::time::UNIX_EPOCH)
-        .map_or(0, |d| d.as_nanos() as u64)
-}
-
 /// Builds the model of the complete session at `session_dir` (see the module docs), or
 /// returns the one already built.
 pub fn reconstruct_session(session_dir: &Path, config: &JobConfig) -> Result<Outcome, JobError> {
@@ -374,7 +368,7 @@ pub fn reconstruct_session(session_dir: &Path, config: &JobConfig) -> Result<Out
     let mut record = ModelRecord {
         session: m.session.clone(),
         session_dir: session_dir.display().to_string(),
-        created_unix_ns: unix_ns(),
+        created_unix_ns: shared_types::clock::realtime_ns(),
         frame: "base frame at view 1".into(),
         start: if arm.is_some() {
             "arm turns".into()

@@ -2,7 +2,6 @@
 
 use std::path::Path;
 use std::process::Command;
-use std::time::Duration;
 
 use autodidact_tests::*;
 
@@ -31,31 +30,15 @@ fn start_capture(dir: &Path) -> ChildGuard {
     spawn_capture(dir, &dir.join("capture.toml"), &[])
 }
 
-/// Runs `autodidact args…` with a watchdog; returns stdout. Output goes through files, not
-/// pipes, so a chatty command cannot block on a full pipe while we wait for it.
+/// Runs `autodidact args…` (which must succeed); returns stdout.
 fn autodidact(args: &[&str]) -> String {
-    let scratch = TempDir::new(&format!(
-        "cli_out_{}",
-        args.join("_").replace(['/', '.'], "")
-    ));
-    let (out, err) = (scratch.path().join("stdout"), scratch.path().join("stderr"));
-    let mut child = ChildGuard::spawn(
-        "autodidact",
-        Command::new(bin("autodidact"))
-            .args(args)
-            .stdout(std::fs::File::create(&out).unwrap())
-            .stderr(std::fs::File::create(&err).unwrap()),
-    )
-    .unwrap();
-    let status = child
-        .wait_timeout(Duration::from_secs(120))
-        .expect("autodidact finishes");
+    let o = run_autodidact(args);
     assert!(
-        status.success(),
+        o.status.success(),
         "autodidact {args:?} failed: {}",
-        std::fs::read_to_string(&err).unwrap_or_default()
+        String::from_utf8_lossy(&o.stderr)
     );
-    std::fs::read_to_string(&out).unwrap()
+    String::from_utf8(o.stdout).expect("UTF-8 output")
 }
 
 fn json_lines(out: &str) -> Vec<serde_json::Value> {

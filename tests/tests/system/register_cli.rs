@@ -6,8 +6,7 @@
 
 use std::io::Write;
 use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
-use std::time::Duration;
+use std::process::Output;
 
 use autodidact_tests::*;
 use nalgebra::{Isometry3, Point3, Quaternion, Translation3, UnitQuaternion, Vector3};
@@ -15,26 +14,6 @@ use shared_types::PointXYZRGB;
 use sim::kinect::KinectConfig;
 use sim::render::{KinectSim, RenderItem};
 use sim::scene::{Table, TableKind};
-
-fn run(dir: &Path, args: &[&str]) -> Output {
-    let (out, err) = (dir.join("stdout"), dir.join("stderr"));
-    let mut child = ChildGuard::spawn(
-        "autodidact",
-        Command::new(bin("autodidact"))
-            .args(args)
-            .stdout(std::fs::File::create(&out).unwrap())
-            .stderr(std::fs::File::create(&err).unwrap()),
-    )
-    .unwrap();
-    let status = child
-        .wait_timeout(Duration::from_secs(300))
-        .expect("autodidact finishes");
-    Output {
-        status,
-        stdout: std::fs::read(&out).unwrap(),
-        stderr: std::fs::read(&err).unwrap(),
-    }
-}
 
 /// The vertical axis the object turns about (base frame), 5 mm beside its centre.
 const PIVOT: [f64; 2] = [0.755, 0.016];
@@ -222,7 +201,7 @@ fn register(v: &Views, extra: &[&str]) -> (Output, PathBuf, PathBuf) {
     );
     args.extend(extra.iter().map(|s| s.to_string()));
     let refs: Vec<&str> = args.iter().map(String::as_str).collect();
-    (run(v.dir.path(), &refs), out, poses)
+    (run_autodidact(&refs), out, poses)
 }
 
 /// Checks the poses file against the truth; returns the worst rotation error (deg) and the
@@ -346,7 +325,7 @@ fn bad_input_is_refused_with_the_reason() {
     let out = v.dir.path().join("m.pcd");
     let files: Vec<String> = v.files.iter().map(|f| f.display().to_string()).collect();
     let expect_failure = |args: &[&str], needle: &str| {
-        let o = run(v.dir.path(), args);
+        let o = run_autodidact(args);
         let stderr = String::from_utf8_lossy(&o.stderr);
         assert!(!o.status.success(), "{args:?} succeeded");
         assert!(stderr.contains(needle), "{args:?}: {stderr}");
