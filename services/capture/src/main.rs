@@ -128,9 +128,33 @@ fn run(args: Args) -> Result<(), transport::service_main::MainError> {
     health.ready(&format!("publishing {}", cfg.service))?;
     if wanted > 0 {
         info!(service = %cfg.service, wanted, "waiting for subscribers");
-        let connected = publisher
-            .wait_for_subscribers(wanted as usize, Duration::from_secs_f64(cfg.wait_timeout_s))?;
+        health.set_state(&format!("waiting for {wanted} subscriber(s)"));
+        // In one-second steps with the watchdog fed: wait_timeout_s may be longer than it.
+        let start = std::time::Instant::now();
+        let timeout = Duration::from_secs_f64(cfg.wait_timeout_s);
+        let connected = loop {
+            health.tick()?;
+            let left = timeout.saturating_sub(start.elapsed());
+            match publisher.wait_for_subscribers(wanted as usize, left.min(Duration::from_secs(1)))
+            {
+                Ok(n) => break n,
+                Err(transport::TransportError::SubscribersMissing {
+                    service, connected, ..
+                }) if left.is_zero() => {
+                    return Err(transport::TransportError::SubscribersMissing {
+                        service,
+                        connected,
+                        wanted: wanted as usize,
+                        waited_ms: start.elapsed().as_millis() as u64,
+                    }
+                    .into());
+                }
+                Err(transport::TransportError::SubscribersMissing { .. }) => {}
+                Err(e) => return Err(e.into()),
+            }
+        };
         info!(connected, "subscribers connected");
+        health.set_state(&format!("publishing {}", cfg.service));
     }
     let settings = CaptureSettings {
         camera_in_base: (cfg.replay.input_frame == InputFrame::Camera)

@@ -248,4 +248,8 @@ fn a_replayed_recording_gives_the_same_perception_and_grasps_bit_for_bit() {
         objects.1.keys().collect::<Vec<_>>()
     );
     assert!(grasps_compared >= 5, "{grasps_compared} grasps compared");
+    eprintln!(
+        "record/replay: {compared} of {FRAMES} frames and {grasps_compared} grasps identical; \
+         recorded over {s_live:.2} s, replayed over {s_replay:.2} s"
+    );
 }
