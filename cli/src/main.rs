@@ -125,6 +125,16 @@ enum Cmd {
         /// WatchdogSec of every service, seconds.
         #[arg(long, default_value_t = 10)]
         watchdog: u32,
+        /// The arm's CAN interface (its unit waits for the device), or shm:NAME for the
+        /// emulated modules.
+        #[arg(long, default_value = "can0")]
+        can: String,
+        /// The capture backend: kinect, replay or sim.
+        #[arg(long, default_value = "kinect")]
+        capture_backend: String,
+        /// The object library (in the units' state directory).
+        #[arg(long, default_value = "/var/lib/autodidact/library")]
+        library: PathBuf,
         #[arg(long)]
         json: bool,
     },
@@ -721,6 +731,9 @@ fn run(cli: Cli) -> Result<(), String> {
             config_dir,
             user,
             watchdog,
+            can,
+            capture_backend,
+            library,
             json,
         } => {
             let paths = systemd_units::UnitPaths {
@@ -728,6 +741,9 @@ fn run(cli: Cli) -> Result<(), String> {
                 config_dir,
                 user,
                 watchdog_s: watchdog,
+                can,
+                capture_backend,
+                library,
             };
             let done = systemd_units::install_units(&unit_dir, &paths)?;
             if json {

@@ -35,6 +35,10 @@ struct Args {
     /// iceoryx2 prefix, overriding transport.toml (isolates tests and parallel systems).
     #[arg(long)]
     prefix: Option<String>,
+    /// The backend, overriding `backend`: replay, sim or kinect (the robot's units say
+    /// kinect).
+    #[arg(long, value_parser = ["replay", "sim", "kinect"], conflicts_with = "scene")]
+    backend: Option<String>,
     /// Simulate this scene file (switches to the sim backend).
     #[arg(long, conflicts_with = "source")]
     scene: Option<PathBuf>,
@@ -250,6 +254,12 @@ fn use_recording(replay: &mut ReplayConfig) {
 }
 
 fn apply_overrides(cfg: &mut CaptureConfig, args: &Args) {
+    match args.backend.as_deref() {
+        Some("replay") => cfg.backend = Backend::Replay,
+        Some("sim") => cfg.backend = Backend::Sim,
+        Some("kinect") => cfg.backend = Backend::Kinect,
+        _ => {}
+    }
     if let Some(s) = &args.source {
         cfg.replay.source = s.clone();
     }

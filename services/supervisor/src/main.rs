@@ -47,6 +47,10 @@ struct Args {
     /// iceoryx2 prefix, overriding transport.toml.
     #[arg(long)]
     prefix: Option<String>,
+    /// The object library, overriding `library` (the systemd units give the state
+    /// directory, /var/lib/autodidact/library).
+    #[arg(long)]
+    library: Option<PathBuf>,
 }
 
 fn main() -> std::process::ExitCode {
@@ -408,7 +412,13 @@ fn run(args: Args) -> Result<(), MainError> {
         "supervisor.toml",
         args.transport.as_deref(),
     );
-    let cfg = SupervisorConfig::load(&config_file)?;
+    let mut cfg = SupervisorConfig::load(&config_file)?;
+    if let Some(l) = args.library {
+        if !l.is_absolute() {
+            return Err(format!("--library {}: must be an absolute path", l.display()).into());
+        }
+        cfg.library = l;
+    }
     let transport = Transport::from_file("supervisor", &transport_file, args.prefix.as_deref())?;
     let mut heartbeat = MessagePublisher::<Heartbeat>::new(&transport, ARM_HEARTBEAT)?;
     let mut states = MessagePublisher::<SupervisorState>::new(&transport, SUPERVISOR_STATE)?;
