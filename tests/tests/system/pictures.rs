@@ -287,52 +287,32 @@ fn bad_inputs_are_refused_naming_the_file() {
     let missing = dir.path().join("missing.pcd");
     let garbage = dir.path().join("garbage.pcd");
     std::fs::write(&garbage, b"this is not a point cloud\n").unwrap();
+    // `pictures KIND INPUT --out OUT EXTRA…`, which must fail; its stderr.
+    let refused = |kind: &str, input: &std::path::Path, extra: &[&str]| {
+        let mut args = vec!["pictures", kind, input.to_str().unwrap(), "--out"];
+        args.push(out.to_str().unwrap());
+        args.extend_from_slice(extra);
+        let o = run_autodidact(&args);
+        let err = String::from_utf8_lossy(&o.stderr).into_owned();
+        assert!(!o.status.success(), "{args:?} succeeded");
+        assert!(!err.contains("panicked"), "{err}");
+        err
+    };
     for input in [&missing, &garbage] {
-        let o = run_autodidact(&[
-            "pictures",
-            "frame",
-            input.to_str().unwrap(),
-            "--out",
-            out.to_str().unwrap(),
-        ]);
-        let err = String::from_utf8_lossy(&o.stderr);
-        assert!(!o.status.success(), "{input:?}");
+        let err = refused("frame", input, &[]);
         assert!(
             err.contains(input.file_name().unwrap().to_str().unwrap()),
             "{err}"
         );
-        assert!(!err.contains("panicked"), "{err}");
     }
-    let o = run_autodidact(&[
-        "pictures",
-        "model",
-        dir.path().to_str().unwrap(),
-        "--out",
-        out.to_str().unwrap(),
-    ]);
-    let err = String::from_utf8_lossy(&o.stderr);
-    assert!(!o.status.success() && err.contains("model.json"), "{err}");
+    let err = refused("model", dir.path(), &[]);
+    assert!(err.contains("model.json"), "{err}");
     std::fs::write(dir.path().join("model.json"), b"{\"session\": 1}").unwrap();
-    let o = run_autodidact(&[
-        "pictures",
-        "model",
-        dir.path().to_str().unwrap(),
-        "--out",
-        out.to_str().unwrap(),
-    ]);
-    let err = String::from_utf8_lossy(&o.stderr);
+    let err = refused("model", dir.path(), &[]);
     assert!(
-        !o.status.success() && err.contains("model.json") && err.contains("not a model record"),
+        err.contains("model.json") && err.contains("not a model record"),
         "{err}"
     );
-    let o = run_autodidact(&[
-        "pictures",
-        "frame",
-        garbage.to_str().unwrap(),
-        "--out",
-        out.to_str().unwrap(),
-        "--size",
-        "big",
-    ]);
-    assert!(String::from_utf8_lossy(&o.stderr).contains("--size"));
+    let err = refused("frame", &garbage, &["--size", "big"]);
+    assert!(err.contains("--size"), "{err}");
 }
