@@ -66,6 +66,7 @@ pub fn run(input: &Path, frames: usize, with_pcl: bool) -> Result<PerceptionBenc
         width: cloud.width,
         height: cloud.height,
         frame: InputFrame::Camera,
+        viewpoint: None,
     };
     let mut all = Vec::with_capacity(frames);
     let mut objects = 0;

@@ -234,6 +234,7 @@ fn see(object: &EvalObject, seed: u64, seen: &mut Vec<Point3<f32>>) -> Result<Vi
             width: frame.cloud.width,
             height: frame.cloud.height,
             frame: InputFrame::Base,
+            viewpoint: Some(frame.cloud.viewpoint.translation),
         })
         .map_err(|e| format!("perception_error: {e}"))?;
     if result.track.and_then(|t| t.candidate).is_none() {

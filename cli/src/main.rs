@@ -325,7 +325,7 @@ enum Cmd {
         /// Perception config (default: built-in defaults).
         #[arg(long)]
         config: Option<PathBuf>,
-        /// Frame of the input: auto (identity VIEWPOINT = camera frame, else base frame),
+        /// Frame of the input: auto (VIEWPOINT at the origin = camera frame, else base frame),
         /// camera (up found from the table unless the config gives extrinsics) or base.
         #[arg(long, default_value = "auto", value_parser = ["auto", "camera", "base"])]
         frame: String,

@@ -307,6 +307,7 @@ fn frame_pictures(o: &FrameOptions<'_>) -> Result<String, String> {
             width: cloud.width,
             height: cloud.height,
             frame: frame_used,
+            viewpoint: segment_cmd::viewpoint_of(frame_used, &sensor_in_input),
         })
         .map_err(|e| format!("{}: {e}", o.input.display()))?;
     let mut labels = Vec::new();

@@ -16,7 +16,8 @@ use shared_types::PointXYZRGB;
 /// Which frame IN is in.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum FrameChoice {
-    /// Identity VIEWPOINT (a sensor's own frame): camera; otherwise the base frame with the
+    /// A VIEWPOINT at the origin (a sensor's own frame, whatever rotation the driver wrote:
+    /// PCL's mug scene says `0 0 0 0 1 0 0`): camera; otherwise the base frame with the
     /// sensor at the VIEWPOINT (as `autodidact sim render` writes).
     Auto,
     Camera,
@@ -43,6 +44,13 @@ struct Report<'a> {
 /// IN's points as the perception chain takes them, the frame they are in, and the sensor's
 /// pose in that frame: camera-frame input is moved into the base frame when the config has
 /// extrinsics; base-frame input has the sensor at its VIEWPOINT.
+/// Where the sensor was in the input's frame, when known: a base-frame cloud with PCD's
+/// default `VIEWPOINT` (identity) says nothing about it.
+pub fn viewpoint_of(frame: InputFrame, sensor_in_input: &Isometry3<f32>) -> Option<[f32; 3]> {
+    (frame == InputFrame::Camera || *sensor_in_input != Isometry3::identity())
+        .then(|| sensor_in_input.translation.vector.into())
+}
+
 pub fn perception_input<'a>(
     cloud: &'a cloud_io::PointCloud,
     config: &PerceptionConfig,
@@ -51,7 +59,7 @@ pub fn perception_input<'a>(
     let in_camera = match frame {
         FrameChoice::Camera => true,
         FrameChoice::Base => false,
-        FrameChoice::Auto => cloud.viewpoint == cloud_io::Viewpoint::IDENTITY,
+        FrameChoice::Auto => cloud.viewpoint.translation == [0.0; 3],
     };
     match (&config.extrinsics, in_camera) {
         (Some(e), true) => {
@@ -102,7 +110,7 @@ pub fn segment(
         None => PerceptionConfig::default(),
     };
     let mut cloud = cloud_io::read_cloud(input).map_err(|e| e.to_string())?;
-    let (points, frame_used, _) = perception_input(&cloud, &config, frame);
+    let (points, frame_used, sensor) = perception_input(&cloud, &config, frame);
     let mut perception = Perception::new(config);
     let result = perception
         .segment(&FrameInput {
@@ -110,6 +118,7 @@ pub fn segment(
             width: cloud.width,
             height: cloud.height,
             frame: frame_used,
+            viewpoint: viewpoint_of(frame_used, &sensor),
         })
         .map_err(|e| format!("{}: {e}", input.display()))?;
     let mut labels = Vec::new();

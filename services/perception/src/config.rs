@@ -1,7 +1,7 @@
 //! `config/perception.toml`: every parameter of the chain, with units and defaults.
 //!
 //! Sections follow the pipeline: `[workspace]` crop, `[voxel_grid]`, `[outliers]`,
-//! `[smoothing]`, `[plane]`, `[clusters]`, `[tracking]`, `[full_resolution]`. Every key is
+//! `[smoothing]`, `[plane]`, `[clusters]`, `[stacked]`, `[convexity]`, `[tracking]`, `[full_resolution]`. Every key is
 //! optional; the defaults run the mOSD Kinect scenes and the simulator's scenes.
 
 use serde::{Deserialize, Serialize};
@@ -30,6 +30,9 @@ pub struct PerceptionConfig {
     pub clusters: ClusterParams,
     /// Splitting objects stacked on one another (not in the thesis).
     pub stacked: crate::segmentation::stacked_split::StackedSplitParams,
+    /// Splitting objects that touch side by side at the concave seam between them (not in
+    /// the thesis; after LCCP).
+    pub convexity: crate::segmentation::convexity_split::ConvexSplitParams,
     pub tracking: TrackerParams,
     pub full_resolution: FullResolutionConfig,
 }
@@ -204,6 +207,23 @@ impl Validate for PerceptionConfig {
                 );
             }
         });
+        v.section("convexity", |v| {
+            let c = &self.convexity;
+            v.in_range("normal_radius_m", c.normal_radius_m, 0.005, 0.1);
+            v.in_range(
+                "concavity_tolerance_deg",
+                c.concavity_tolerance_deg,
+                0.0,
+                90.0,
+            );
+            v.in_range("concave_weight", c.concave_weight, 0.0, 1.0);
+            v.in_range("max_ncut", c.max_ncut, 0.0, 2.0);
+            v.in_range("min_seam_concave", c.min_seam_concave, 0.0, 1.0);
+            v.in_range("min_part_points", c.min_part_points, 1, 10_000_000);
+            v.in_range("min_part_fraction", c.min_part_fraction, 0.0, 0.5);
+            v.in_range("max_base_gap_m", c.max_base_gap_m, 0.0, 0.5);
+            v.in_range("min_seam_height_m", c.min_seam_height_m, 0.0, 0.5);
+        });
         v.section("tracking", |v| {
             let t = &self.tracking;
             v.in_range("max_jump_m", t.max_jump_m, 0.001, 1.0);
@@ -256,7 +276,7 @@ mod tests {
     #[test]
     fn bad_values_are_named() {
         let err = shared_types::config::parse::<PerceptionConfig>(
-            "[voxel_grid]\nleaf_m = 0.0\n[clusters]\nmin_points = 50\nmax_points = 10\n[workspace]\nmin_m = [1.0, 0.0, 0.0]\nmax_m = [0.5, 1.0, 1.0]\n",
+            "[voxel_grid]\nleaf_m = 0.0\n[clusters]\nmin_points = 50\nmax_points = 10\n[workspace]\nmin_m = [1.0, 0.0, 0.0]\nmax_m = [0.5, 1.0, 1.0]\n[convexity]\nmin_part_fraction = 0.7\n",
             Path::new("perception.toml"),
         )
         .unwrap_err()
@@ -267,5 +287,6 @@ mod tests {
             "{err}"
         );
         assert!(err.contains("workspace.max_m"), "{err}");
+        assert!(err.contains("convexity.min_part_fraction = 0.7"), "{err}");
     }
 }

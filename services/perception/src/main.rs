@@ -110,6 +110,7 @@ fn handle(
             Some(FrameId::Base) => InputFrame::Base,
             _ => InputFrame::Camera,
         },
+        viewpoint: Some(header.sensor_pose.translation_m),
     };
     let result = perception.process(&input)?;
     let Some(track) = result.track else {

@@ -31,6 +31,7 @@ use crate::preprocess::plane_fit::{
     NormalConstraint, PlaneFit, RansacParams, RansacScratch, ransac_plane, ransac_plane_alive,
 };
 use crate::preprocess::smoothing::{MlsScratch, mls_smoothing, organized_mls_smoothing};
+use crate::segmentation::convexity_split::{ConvexSplitScratch, split_convex};
 use crate::segmentation::euclidean_clusters::{Cluster, ClusterScratch, euclidean_clusters};
 use crate::segmentation::stacked_split::split_stacked;
 use crate::tracking::{Candidate, TrackUpdate, Tracker};
@@ -54,6 +55,11 @@ pub struct FrameInput<'a> {
     pub width: u32,
     pub height: u32,
     pub frame: InputFrame,
+    /// Where the sensor was, in the input's frame (base-frame input: the header's sensor
+    /// pose). It orients the surface normals that tell a seam between two objects from a
+    /// ridge of one; camera-frame input has its sensor at the origin and ignores this.
+    /// `None`: objects touching side by side are not split.
+    pub viewpoint: Option<[f32; 3]>,
 }
 
 /// Why a frame could not be processed. Frames without a table or without objects are not
@@ -121,6 +127,7 @@ pub struct Perception {
     ransac: RansacScratch,
     outliers: OutlierScratch,
     cluster_scratch: ClusterScratch,
+    convex: ConvexSplitScratch,
     mls: MlsScratch,
     voxel_label: Vec<u16>,
     tracker: Tracker,
@@ -151,6 +158,7 @@ impl Perception {
             ransac: RansacScratch::default(),
             outliers: OutlierScratch::default(),
             cluster_scratch: ClusterScratch::default(),
+            convex: ConvexSplitScratch::default(),
             mls: MlsScratch::default(),
             voxel_label: Vec::new(),
             full_mask: Vec::new(),
@@ -340,6 +348,21 @@ impl Perception {
             &self.grid,
             &cfg.clusters,
             &mut self.cluster_scratch,
+            &mut self.clusters,
+        );
+        // Side by side first: a lower neighbour's top face would otherwise pass for the
+        // support of a stack and cut the taller one at its height.
+        let viewpoint = match input.frame {
+            InputFrame::Base => input.viewpoint.map(Point3::from),
+            InputFrame::Camera => Some(working_to_input.inverse() * Point3::origin()),
+        };
+        split_convex(
+            &self.grid,
+            &table,
+            viewpoint,
+            cfg.clusters.tolerance_m,
+            &cfg.convexity,
+            &mut self.convex,
             &mut self.clusters,
         );
         split_stacked(

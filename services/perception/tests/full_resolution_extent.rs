@@ -116,6 +116,7 @@ fn input<'a>(points: &'a [PointXYZRGB], frame: &SimFrame) -> FrameInput<'a> {
         width: frame.cloud.width,
         height: frame.cloud.height,
         frame: InputFrame::Base,
+        viewpoint: Some(frame.cloud.viewpoint.translation),
     }
 }
 

@@ -42,6 +42,7 @@ fn score(file: &str) -> Option<Score> {
             width: cloud.width,
             height: cloud.height,
             frame: InputFrame::Camera,
+            viewpoint: None,
         })
         .unwrap();
     let mut labels = Vec::new();
@@ -148,6 +149,7 @@ fn the_mug_of_pcls_tabletop_scene_is_one_cluster_of_pcls_size() {
             width: cloud.width,
             height: cloud.height,
             frame: InputFrame::Camera,
+            viewpoint: None,
         })
         .unwrap();
     eprintln!("mug scene: {:?}", result.objects);

@@ -1,7 +1,6 @@
 //! The chain on simulated scenes whose answer is known, the tracker over moving frames, and
 //! frames that hold nothing usable.
 
-use std::collections::HashMap;
 use std::path::Path;
 
 use nalgebra::{Isometry3, Translation3};
@@ -12,6 +11,8 @@ use shared_types::msg::tracked::TrackStatus;
 use sim::render::{KinectSim, SimFrame};
 use sim::scene::{Scene, load_scene};
 use sim::truth::{render_scene, scene_poses};
+
+mod common;
 
 fn scene(name: &str) -> Scene {
     load_scene(
@@ -28,6 +29,7 @@ fn base_frame(frame: &SimFrame) -> FrameInput<'_> {
         width: frame.cloud.width,
         height: frame.cloud.height,
         frame: InputFrame::Base,
+        viewpoint: Some(frame.cloud.viewpoint.translation),
     }
 }
 
@@ -44,29 +46,9 @@ fn every_simulated_object_is_its_own_cluster() {
     );
     let mut labels = Vec::new();
     p.raw_labels(frame.cloud.points.len(), &mut labels);
-    let mut inter: HashMap<(u16, u16), usize> = HashMap::new();
-    let mut pred: HashMap<u16, usize> = HashMap::new();
-    let mut truth: HashMap<u16, usize> = HashMap::new();
-    for (&t, &l) in frame.labels.iter().zip(&labels) {
-        if t > 0 {
-            *truth.entry(t).or_default() += 1;
-        }
-        if l > 0 {
-            *pred.entry(l).or_default() += 1;
-            if t > 0 {
-                *inter.entry((t, l)).or_default() += 1;
-            }
-        }
-    }
+    let ious = common::best_ious(&frame.labels, &labels);
     for o in &scene.objects {
-        let g = truth[&o.label];
-        let best = pred
-            .iter()
-            .map(|(&k, &n)| {
-                let i = inter.get(&(o.label, k)).copied().unwrap_or(0);
-                i as f64 / (g + n - i) as f64
-            })
-            .fold(0.0, f64::max);
+        let best = ious[&o.label];
         assert!(
             best >= 0.5,
             "{}: IoU {best:.2} ({:?})",
@@ -157,6 +139,7 @@ fn frames_without_anything_usable_give_empty_results() {
                 width: 640,
                 height: 480,
                 frame,
+                viewpoint: None,
             })
             .unwrap();
         assert!(r.objects.is_empty() && r.table.is_none());
@@ -167,6 +150,7 @@ fn frames_without_anything_usable_give_empty_results() {
                 width: 0,
                 height: 0,
                 frame,
+                viewpoint: None,
             })
             .unwrap();
         assert!(r.objects.is_empty());
@@ -187,6 +171,7 @@ fn frames_without_anything_usable_give_empty_results() {
                 width: 400,
                 height: 1,
                 frame,
+                viewpoint: None,
             })
             .unwrap();
         assert!(r.table.is_none() && r.objects.is_empty(), "{r:?}");
@@ -200,6 +185,7 @@ fn frames_without_anything_usable_give_empty_results() {
             width: 2,
             height: 2,
             frame: InputFrame::Base,
+            viewpoint: None,
         })
         .unwrap_err();
     assert!(matches!(err, PerceptionError::Layout { points: 5, .. }));

@@ -21,6 +21,8 @@ fn objects_of(file: &str, frame: InputFrame) -> Option<(Vec<Vec<Point3<f32>>>, f
             width: cloud.width,
             height: cloud.height,
             frame,
+            viewpoint: (cloud.viewpoint != cloud_io::Viewpoint::IDENTITY)
+                .then_some(cloud.viewpoint.translation),
         })
         .unwrap();
     let table = result.table.expect("a table");
