@@ -352,3 +352,31 @@ fn segment_labels_every_point_of_a_sensor_pcd_and_reports_objects_and_stage_time
     assert!(first >= second && second > 0);
     assert!(labels.iter().all(|l| *l <= 2));
 }
+
+#[test]
+fn segment_takes_a_sensor_pcd_with_a_rotated_viewpoint_as_camera_frame() {
+    // PCL's mug scene says VIEWPOINT 0 0 0 0 1 0 0: the sensor at the origin, turned; it is
+    // still the sensor's own frame, and with the defaults the mug must come out.
+    let Some(input) = data_file("table_scene_mug_stereo_textured.pcd") else {
+        return;
+    };
+    let dir = TempDir::new("cli_segment_mug");
+    let out = dir.path().join("labels.pcd");
+    let json = autodidact(&[
+        "segment",
+        input.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+        "--json",
+    ]);
+    let v: serde_json::Value =
+        serde_json::from_str(&json).unwrap_or_else(|e| panic!("{e}: {json}"));
+    assert!(v["frame"].as_str().unwrap().starts_with("camera"), "{json}");
+    let objects = v["objects"].as_array().unwrap();
+    assert!(
+        objects
+            .iter()
+            .any(|o| (10_000..=22_000).contains(&o["points"].as_u64().unwrap())),
+        "no mug-sized object: {json}"
+    );
+}
