@@ -41,6 +41,15 @@ pub struct PerceptionBench {
     pub pcl_total_ms: Option<f64>,
     /// PCL's total / our p50 total.
     pub speedup_p50: Option<f64>,
+    /// The PCL-equivalent stages of ours (downsample, outliers, smoothing, plane, clusters),
+    /// p50 summed, and PCL's total over it.
+    pub same_stages_p50_ms: f64,
+    pub same_stages_speedup: Option<f64>,
+    /// One read of the frame (every point's coordinates summed where finite), p50 ms: the
+    /// least any chain that looks at every point spends, and PCL's total over it, the
+    /// largest ratio any implementation could reach.
+    pub one_read_p50_ms: f64,
+    pub one_read_bound: Option<f64>,
 }
 
 type StageTime = fn(&StageTimes) -> f64;
@@ -68,6 +77,21 @@ pub fn run(input: &Path, frames: usize, with_pcl: bool) -> Result<PerceptionBenc
         frame: InputFrame::Camera,
         viewpoint: None,
     };
+    let mut reads = Vec::with_capacity(frames);
+    for _ in 0..frames {
+        let t = std::time::Instant::now();
+        let mut sum = [0.0f32; 3];
+        for p in &cloud.points {
+            if p.is_finite() {
+                sum[0] += p.x;
+                sum[1] += p.y;
+                sum[2] += p.z;
+            }
+        }
+        std::hint::black_box(sum);
+        reads.push(t.elapsed().as_nanos() as u64);
+    }
+    let one_read_p50_ms = percentiles(&reads).map_or(0.0, |p| p.p50_us / 1e3);
     let mut all = Vec::with_capacity(frames);
     let mut objects = 0;
     perception.process(&frame).map_err(|e| e.to_string())?; // warm the buffers
@@ -98,11 +122,20 @@ pub fn run(input: &Path, frames: usize, with_pcl: bool) -> Result<PerceptionBenc
         .as_ref()
         .map(|s| s.iter().map(|s| s.compute_ms).sum::<f64>());
     let ours_total = ours.last().map(|s| s.p50_ms).unwrap_or(0.0);
+    let same_stages_p50_ms = ours
+        .iter()
+        .filter(|s| ["downsample", "outliers", "smoothing", "plane", "clusters"].contains(&s.stage))
+        .map(|s| s.p50_ms)
+        .sum::<f64>();
     Ok(PerceptionBench {
         input: input.display().to_string(),
         frames,
         objects,
         speedup_p50: pcl_total_ms.map(|p| p / ours_total),
+        same_stages_p50_ms,
+        same_stages_speedup: pcl_total_ms.map(|p| p / same_stages_p50_ms),
+        one_read_p50_ms,
+        one_read_bound: pcl_total_ms.map(|p| p / one_read_p50_ms),
         pcl_total_ms,
         pcl,
         ours,
@@ -269,6 +302,13 @@ pub fn print(b: &PerceptionBench) {
             b.pcl_total_ms.unwrap_or(0.0),
             b.ours.last().map(|s| s.p50_ms).unwrap_or(0.0),
             b.speedup_p50.unwrap_or(0.0)
+        );
+        println!(
+            "  the same five stages of ours p50 {:.2} ms: {:.1}x; one read of the frame p50 {:.2} ms: no chain that reads every point can be more than {:.0}x faster",
+            b.same_stages_p50_ms,
+            b.same_stages_speedup.unwrap_or(0.0),
+            b.one_read_p50_ms,
+            b.one_read_bound.unwrap_or(0.0)
         );
     }
 }
