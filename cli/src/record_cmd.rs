@@ -449,8 +449,10 @@ pub fn record(t: &Transport, opts: &RecordOptions) -> Result<Recording, String> 
         .chain(health.into_iter().map(|h| h.record))
         .filter(|r| r.messages > 0)
         .collect();
-    result?;
+    // The writer's own error first: when it stops, the loop only sees "the file writer
+    // stopped", and the cause is what the user needs.
     written?;
+    result?;
     rec.complete = true;
     write_recording(out, &rec)?;
     Ok(rec)
