@@ -68,13 +68,20 @@ fn run(args: Args) -> Result<(), transport::service_main::MainError> {
         return Ok(());
     };
     let mut perception = Perception::new(config);
+    let mut result = FrameResult::default();
     health.set_state("waiting for a frame");
     loop {
         health.tick()?;
         match clouds.recv_timeout(Duration::from_secs(1))? {
             Recv::Data(cloud) => {
                 health.add_inputs(1);
-                match handle(&mut perception, &cloud, &mut objects, &mut tracked) {
+                match handle(
+                    &mut perception,
+                    &mut result,
+                    &cloud,
+                    &mut objects,
+                    &mut tracked,
+                ) {
                     Ok(()) => {
                         health.add_outputs(1);
                         health.set_state("segmenting frames");
@@ -97,6 +104,7 @@ fn run(args: Args) -> Result<(), transport::service_main::MainError> {
 
 fn handle(
     perception: &mut Perception,
+    result: &mut FrameResult,
     cloud: &CloudSample<CloudHeader>,
     objects: &mut MessagePublisher<ObjectList>,
     tracked: &mut CloudPublisher<TrackedHeader>,
@@ -112,17 +120,13 @@ fn handle(
         },
         viewpoint: Some(header.sensor_pose.translation_m),
     };
-    let result = perception.process(&input)?;
+    // One result for every frame: its buffers are reused, so a frame allocates nothing.
+    perception.process_into(&input, result)?;
+    let result = &*result;
     let Some(track) = result.track else {
         return Err("the pipeline returned no tracking verdict".into());
     };
-    publish_objects(
-        objects,
-        header,
-        cloud.received_ns(),
-        &result,
-        track.track_id,
-    )?;
+    publish_objects(objects, header, cloud.received_ns(), result, track.track_id)?;
     let full = perception.full_resolution();
     let low = perception.low_resolution();
     let n = full.len() + low.len();

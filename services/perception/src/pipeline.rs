@@ -2,8 +2,8 @@
 //! remove the table (and walls), smooth what is left, cluster, track, and carve the tracked
 //! object out of the raw frame at full resolution.
 //!
-//! [`Perception`] keeps every buffer between frames; in steady state a frame allocates only
-//! the cluster member lists it returns.
+//! [`Perception`] keeps every buffer between frames; with [`Perception::process_into`] a frame
+//! in steady state allocates nothing (`tests/steady_state_allocations.rs` counts).
 //!
 //! **Frames.** Clouds from the capture process are in the robot base frame (z up): the
 //! configured workspace box crops them and the table is the largest plane whose normal is
@@ -33,7 +33,7 @@ use crate::preprocess::plane_fit::{
 use crate::preprocess::smoothing::{MlsScratch, mls_smoothing, organized_mls_smoothing};
 use crate::segmentation::convexity_split::{ConvexSplitScratch, split_convex};
 use crate::segmentation::euclidean_clusters::{Cluster, ClusterScratch, euclidean_clusters};
-use crate::segmentation::stacked_split::split_stacked;
+use crate::segmentation::stacked_split::{StackedScratch, split_stacked};
 use crate::tracking::{Candidate, TrackUpdate, Tracker};
 use crate::voxel_grid::{Aabb, VoxelGrid};
 
@@ -103,7 +103,7 @@ pub struct Object {
 }
 
 /// What one frame gave.
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone, PartialEq, Default)]
 pub struct FrameResult {
     /// Largest first.
     pub objects: Vec<Object>,
@@ -128,6 +128,7 @@ pub struct Perception {
     outliers: OutlierScratch,
     cluster_scratch: ClusterScratch,
     convex: ConvexSplitScratch,
+    stacked: StackedScratch,
     mls: MlsScratch,
     voxel_label: Vec<u16>,
     tracker: Tracker,
@@ -159,6 +160,7 @@ impl Perception {
             outliers: OutlierScratch::default(),
             cluster_scratch: ClusterScratch::default(),
             convex: ConvexSplitScratch::default(),
+            stacked: StackedScratch::default(),
             mls: MlsScratch::default(),
             voxel_label: Vec::new(),
             full_mask: Vec::new(),
@@ -180,14 +182,28 @@ impl Perception {
 
     /// Preprocessing and segmentation of one frame, without tracking.
     pub fn segment(&mut self, input: &FrameInput<'_>) -> Result<FrameResult, PerceptionError> {
-        self.run(input, None)
+        let mut result = FrameResult::default();
+        self.run(input, None, &mut result)?;
+        Ok(result)
     }
 
     /// The whole chain with tracking: the tracked object's full-resolution crop is then in
     /// [`Self::full_resolution`], its low-resolution cluster in [`Self::low_resolution`].
     pub fn process(&mut self, input: &FrameInput<'_>) -> Result<FrameResult, PerceptionError> {
+        let mut result = FrameResult::default();
+        self.process_into(input, &mut result)?;
+        Ok(result)
+    }
+
+    /// [`Self::process`] into a result kept by the caller: with the same `result` from frame
+    /// to frame, a frame allocates nothing once the buffers have grown (the service's loop).
+    pub fn process_into(
+        &mut self,
+        input: &FrameInput<'_>,
+        result: &mut FrameResult,
+    ) -> Result<(), PerceptionError> {
         let focus = self.tracker.focus();
-        let mut result = self.run(input, focus)?;
+        self.run(input, focus, result)?;
         let t = Instant::now();
         // Reused between frames: the tracker's view of the clusters.
         self.track_candidates.clear();
@@ -207,7 +223,7 @@ impl Perception {
         result.times.full_resolution_ms = ms(t);
         result.times.total_ms += result.times.tracking_ms + result.times.full_resolution_ms;
         result.track = Some(update);
-        Ok(result)
+        Ok(())
     }
 
     /// The tracked object at full resolution (preprocessing 2), working frame.
@@ -236,9 +252,16 @@ impl Perception {
         &mut self,
         input: &FrameInput<'_>,
         focus: Option<(Point3<f32>, f32)>,
-    ) -> Result<FrameResult, PerceptionError> {
+        out: &mut FrameResult,
+    ) -> Result<(), PerceptionError> {
         let start = Instant::now();
-        let mut times = StageTimes::default();
+        out.objects.clear();
+        out.table = None;
+        out.working_to_input = Isometry3::identity();
+        out.track = None;
+        out.times = StageTimes::default();
+        // Nothing of the last frame may reach the tracker when this one ends early.
+        self.recycle_clusters();
         if input.points.len() as u64 != u64::from(input.width) * u64::from(input.height) {
             return Err(PerceptionError::Layout {
                 points: input.points.len(),
@@ -247,13 +270,7 @@ impl Perception {
             });
         }
         let cfg = self.config.clone();
-        let empty = |times: StageTimes, working_to_input| FrameResult {
-            objects: Vec::new(),
-            table: None,
-            working_to_input,
-            track: None,
-            times,
-        };
+        let times = &mut out.times;
 
         // 1. The working frame and the crop box.
         let t = Instant::now();
@@ -286,7 +303,7 @@ impl Perception {
                     times.total_ms = ms(start);
                     self.voxel_label.clear();
                     self.grid = VoxelGrid::default();
-                    return Ok(empty(times, Isometry3::identity()));
+                    return Ok(());
                 }
             },
         };
@@ -331,7 +348,8 @@ impl Perception {
             self.voxel_label.clear();
             self.voxel_label.resize(self.grid.len(), 0);
             times.total_ms = ms(start);
-            return Ok(empty(times, working_to_input));
+            out.working_to_input = working_to_input;
+            return Ok(());
         };
 
         // 5b. Smoothing against the stairway effect (fig. 1.6), on what is left after the
@@ -363,6 +381,7 @@ impl Perception {
             cfg.clusters.tolerance_m,
             &cfg.convexity,
             &mut self.convex,
+            &mut self.cluster_scratch.spare,
             &mut self.clusters,
         );
         split_stacked(
@@ -371,6 +390,8 @@ impl Perception {
             &cfg.stacked,
             &mut self.rng,
             &mut self.ransac,
+            &mut self.stacked,
+            &mut self.cluster_scratch.spare,
             &mut self.clusters,
         );
         self.voxel_label.clear();
@@ -380,26 +401,26 @@ impl Perception {
                 self.voxel_label[m as usize] = (k + 1).min(usize::from(u16::MAX)) as u16;
             }
         }
-        let objects = self
-            .clusters
-            .iter()
-            .map(|c| Object {
-                centroid_m: c.centroid.into(),
-                bbox_min_m: c.bbox_min,
-                bbox_max_m: c.bbox_max,
-                points: c.raw_points,
-                voxels: c.members.len(),
-            })
-            .collect();
+        out.objects.extend(self.clusters.iter().map(|c| Object {
+            centroid_m: c.centroid.into(),
+            bbox_min_m: c.bbox_min,
+            bbox_max_m: c.bbox_max,
+            points: c.raw_points,
+            voxels: c.members.len(),
+        }));
         times.clusters_ms = ms(t);
         times.total_ms = ms(start);
-        Ok(FrameResult {
-            objects,
-            table: Some(table),
-            working_to_input,
-            track: None,
-            times,
-        })
+        out.table = Some(table);
+        out.working_to_input = working_to_input;
+        Ok(())
+    }
+
+    /// Last frame's clusters: their member lists go back to the pool the clustering draws
+    /// from, so a frame allocates none.
+    fn recycle_clusters(&mut self) {
+        self.cluster_scratch
+            .spare
+            .extend(self.clusters.drain(..).map(|c| c.members));
     }
 
     /// Finds the table in a camera-frame cloud; returns (table frame → camera frame, crop box

@@ -113,7 +113,9 @@ const MIN_CONCAVE: usize = 20;
 /// re-sorted largest first). `table` gives heights; `viewpoint` (working frame) is where the
 /// sensor was, so the normals can face it; `tolerance_m` connects points as the Euclidean
 /// clustering did. Without a viewpoint nothing is split: a normal's sign, and with it the
-/// difference between a seam and a ridge, is then unknown.
+/// difference between a seam and a ridge, is then unknown. The parts' member lists come
+/// from `spare` (and a split cluster's go back to it).
+#[allow(clippy::too_many_arguments)]
 pub fn split_convex(
     grid: &VoxelGrid,
     table: &Plane,
@@ -121,6 +123,7 @@ pub fn split_convex(
     tolerance_m: f32,
     params: &ConvexSplitParams,
     scratch: &mut ConvexSplitScratch,
+    spare: &mut Vec<Vec<u32>>,
     clusters: &mut Vec<Cluster>,
 ) {
     let Some(viewpoint) = viewpoint.filter(|_| params.enabled) else {
@@ -150,7 +153,23 @@ pub fn split_convex(
                 params,
                 scratch,
                 members,
-            );
+            )
+            .then(|| {
+                let mut take = || {
+                    let mut v = spare.pop().unwrap_or_default();
+                    v.clear();
+                    v
+                };
+                let (mut first, mut second) = (take(), take());
+                for (l, &m) in members.iter().enumerate() {
+                    if scratch.in_first[l] {
+                        first.push(m);
+                    } else {
+                        second.push(m);
+                    }
+                }
+                (first, second)
+            });
             for &m in members {
                 scratch.local[m as usize] = NONE;
             }
@@ -160,7 +179,8 @@ pub fn split_convex(
         };
         match parts {
             Some((a, b)) => {
-                clusters[k] = summarise(grid, a);
+                let old = std::mem::replace(&mut clusters[k], summarise(grid, a));
+                spare.push(old.members);
                 clusters.push(summarise(grid, b));
                 split = true;
             }
@@ -168,11 +188,12 @@ pub fn split_convex(
         }
     }
     if split {
-        clusters.sort_by_key(|c| std::cmp::Reverse(c.members.len()));
+        clusters.sort_unstable_by_key(|c| std::cmp::Reverse(c.members.len()));
     }
 }
 
-/// The two objects one cluster (its `members`, marked in `s.local`) is, or `None`.
+/// Whether one cluster (its `members`, marked in `s.local`) is two objects; if so, which
+/// members are the first is in `s.in_first`.
 fn seam_cut(
     grid: &VoxelGrid,
     table: &Plane,
@@ -181,23 +202,25 @@ fn seam_cut(
     params: &ConvexSplitParams,
     s: &mut ConvexSplitScratch,
     members: &[u32],
-) -> Option<(Vec<u32>, Vec<u32>)> {
+) -> bool {
     let n = members.len();
     let min_part = params
         .min_part_points
         .max((params.min_part_fraction * n as f32).ceil() as usize);
     if n < 2 * min_part {
-        return None;
+        return false;
     }
     surface_normals(grid, viewpoint, params.normal_radius_m, s, members);
     let concave = connection_graph(grid, tolerance_m, params, s, members);
     if concave < MIN_CONCAVE {
-        return None;
+        return false;
     }
     fiedler_order(grid, s, members);
-    let ncut = best_sweep_cut(s, n, min_part)?;
+    let Some(ncut) = best_sweep_cut(s, n, min_part) else {
+        return false;
+    };
     if ncut > params.max_ncut {
-        return None;
+        return false;
     }
 
     // Is the cut a seam between two standing objects?
@@ -213,7 +236,7 @@ fn seam_cut(
         }
     }
     if lowest_first > ground || lowest_second > ground {
-        return None;
+        return false;
     }
     let (mut cut, mut cut_concave) = (0usize, 0usize);
     let (mut seam_low, mut seam_high) = (f32::INFINITY, f32::NEG_INFINITY);
@@ -236,17 +259,9 @@ fn seam_cut(
         || seam_low > ground
         || seam_high - seam_low < params.min_seam_height_m
     {
-        return None;
+        return false;
     }
-    let first = (0..n)
-        .filter(|&l| s.in_first[l])
-        .map(|l| members[l])
-        .collect();
-    let second = (0..n)
-        .filter(|&l| !s.in_first[l])
-        .map(|l| members[l])
-        .collect();
-    Some((first, second))
+    true
 }
 
 /// Each member's normal from its neighbours in the cluster, facing the sensor (`None` where
@@ -396,7 +411,7 @@ fn fiedler_order(grid: &VoxelGrid, s: &mut ConvexSplitScratch, members: &[u32]) 
     s.order.extend(0..n as u32);
     let v = &s.v;
     s.order
-        .sort_by(|&a, &b| v[a as usize].total_cmp(&v[b as usize]));
+        .sort_unstable_by(|&a, &b| v[a as usize].total_cmp(&v[b as usize]));
 }
 
 /// Removes from `v` its part along the unit vector `first`, and scales it to unit length.
@@ -526,6 +541,7 @@ mod tests {
             0.02,
             &Default::default(),
             &mut scratch,
+            &mut Vec::new(),
             &mut clusters,
         );
         assert_eq!(clusters.len(), 2, "{clusters:?}");
@@ -555,6 +571,7 @@ mod tests {
             0.02,
             &p,
             &mut scratch,
+            &mut Vec::new(),
             &mut clusters,
         );
         assert_eq!(clusters.len(), 1);
@@ -564,7 +581,16 @@ mod tests {
             ([0.03, 0.002, 0.0], [0.09, 0.08, 0.09]),
         ]);
         let (grid, mut clusters) = clusters_of(&points);
-        split_convex(&grid, &table(), None, 0.02, &p, &mut scratch, &mut clusters);
+        split_convex(
+            &grid,
+            &table(),
+            None,
+            0.02,
+            &p,
+            &mut scratch,
+            &mut Vec::new(),
+            &mut clusters,
+        );
         assert_eq!(clusters.len(), 1);
         let off = ConvexSplitParams {
             enabled: false,
@@ -577,6 +603,7 @@ mod tests {
             0.02,
             &off,
             &mut scratch,
+            &mut Vec::new(),
             &mut clusters,
         );
         assert_eq!(clusters.len(), 1);
@@ -601,6 +628,7 @@ mod tests {
             0.02,
             &p,
             &mut scratch,
+            &mut Vec::new(),
             &mut clusters,
         );
         assert_eq!(clusters.len(), 1, "{clusters:?}");

@@ -54,6 +54,18 @@ pub struct Cluster {
 pub struct ClusterScratch {
     visited: Vec<bool>,
     queue: Vec<u32>,
+    /// Member lists of clusters no longer used (put back by their owner): new clusters take
+    /// these before allocating.
+    pub spare: Vec<Vec<u32>>,
+}
+
+impl ClusterScratch {
+    /// An empty member list, from the spares when there is one.
+    pub fn take_list(&mut self) -> Vec<u32> {
+        let mut v = self.spare.pop().unwrap_or_default();
+        v.clear();
+        v
+    }
 }
 
 /// Clusters the alive points of `grid` into `out` (cleared first), largest first.
@@ -63,7 +75,7 @@ pub fn euclidean_clusters(
     scratch: &mut ClusterScratch,
     out: &mut Vec<Cluster>,
 ) {
-    out.clear();
+    scratch.spare.extend(out.drain(..).map(|c| c.members));
     let n = grid.len();
     scratch.visited.clear();
     scratch.visited.resize(n, false);
@@ -94,9 +106,11 @@ pub fn euclidean_clusters(
         if size < params.min_points || size > params.max_points {
             continue;
         }
-        out.push(summarise(grid, scratch.queue.clone()));
+        let mut members = scratch.take_list();
+        members.extend_from_slice(&scratch.queue);
+        out.push(summarise(grid, members));
     }
-    out.sort_by_key(|c| std::cmp::Reverse(c.members.len()));
+    out.sort_unstable_by_key(|c| std::cmp::Reverse(c.members.len()));
 }
 
 /// The summary (centroid, box, raw count) of a set of grid points.

@@ -10,7 +10,7 @@
 //! `margin_m` above the plane form the upper object, the rest the lower one. Each part is
 //! checked again, so a stack of three comes apart too.
 
-use nalgebra::Vector3;
+use nalgebra::{Point3, Vector3};
 use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
 
@@ -68,21 +68,37 @@ fn faces_up(grid: &VoxelGrid, i: usize, reach: usize, up_cos: f32) -> bool {
         .is_some_and(|fit| fit.plane.normal.z.abs() >= up_cos)
 }
 
-/// Splits the stacks among `clusters` (in place, re-sorted largest first).
+/// Reusable buffers of [`split_stacked`].
+#[derive(Debug, Default)]
+pub struct StackedScratch {
+    todo: Vec<Cluster>,
+    band: Vec<Point3<f32>>,
+    band_index: Vec<u32>,
+}
+
+/// Splits the stacks among `clusters` (in place, re-sorted largest first). The parts' member
+/// lists come from `spare` (and a split cluster's go back to it).
+#[allow(clippy::too_many_arguments)]
 pub fn split_stacked(
     grid: &VoxelGrid,
     table: &Plane,
     params: &StackedSplitParams,
     rng: &mut ChaCha8Rng,
     scratch: &mut RansacScratch,
+    buffers: &mut StackedScratch,
+    spare: &mut Vec<Vec<u32>>,
     clusters: &mut Vec<Cluster>,
 ) {
     if !params.enabled {
         return;
     }
-    let mut todo: Vec<Cluster> = std::mem::take(clusters);
-    let mut band = Vec::new();
-    let mut band_index = Vec::new();
+    let StackedScratch {
+        todo,
+        band,
+        band_index,
+    } = buffers;
+    todo.clear();
+    std::mem::swap(todo, clusters);
     // Bounded: each split makes two strictly smaller clusters.
     let mut rounds = 0;
     while let Some(c) = todo.pop() {
@@ -122,7 +138,7 @@ pub fn split_stacked(
             ..Default::default()
         };
         let support = if band.len() >= params.min_support_points {
-            ransac_plane(&band, &ransac, rng, scratch)
+            ransac_plane(band, &ransac, rng, scratch)
         } else {
             None
         };
@@ -131,18 +147,30 @@ pub fn split_stacked(
             continue;
         };
         let cut = support.plane.orient_along(&Vector3::z());
-        let (upper, lower): (Vec<u32>, Vec<u32>) = c
-            .members
-            .iter()
-            .partition(|&&i| cut.signed_distance(&grid.position(i as usize)) > params.margin_m);
-        if upper.len() < params.min_part_points || lower.len() < params.min_part_points {
+        let above = |i: u32| cut.signed_distance(&grid.position(i as usize)) > params.margin_m;
+        let n_upper = c.members.iter().filter(|&&i| above(i)).count();
+        if n_upper < params.min_part_points || c.members.len() - n_upper < params.min_part_points {
             clusters.push(c);
             continue;
         }
+        let mut take = || {
+            let mut v = spare.pop().unwrap_or_default();
+            v.clear();
+            v
+        };
+        let (mut upper, mut lower) = (take(), take());
+        for &i in &c.members {
+            if above(i) {
+                upper.push(i)
+            } else {
+                lower.push(i)
+            }
+        }
+        spare.push(c.members);
         todo.push(summarise(grid, upper));
         todo.push(summarise(grid, lower));
     }
-    clusters.sort_by_key(|c| std::cmp::Reverse(c.members.len()));
+    clusters.sort_unstable_by_key(|c| std::cmp::Reverse(c.members.len()));
 }
 
 #[cfg(test)]
@@ -214,6 +242,8 @@ mod tests {
             &StackedSplitParams::default(),
             &mut rng,
             &mut RansacScratch::default(),
+            &mut StackedScratch::default(),
+            &mut Vec::new(),
             &mut clusters,
         );
         clusters
