@@ -194,3 +194,28 @@ fn frames_without_anything_usable_give_empty_results() {
         "frame of 5 points does not match its layout 2×2"
     );
 }
+
+#[test]
+fn a_frame_without_a_table_is_a_miss_for_the_tracker() {
+    // Nothing of the last frame may stand in for this one's objects.
+    let scene = scene("table_primitives.toml");
+    let mut sensor = KinectSim::new(scene.camera.clone(), 4);
+    let frame = render_scene(&mut sensor, &scene, &scene_poses(&scene));
+    let mut p = Perception::new(PerceptionConfig::default());
+    let locked = p.process(&base_frame(&frame)).unwrap().track.unwrap();
+    assert_eq!(locked.status, TrackStatus::Tracking);
+    let nan = vec![PointXYZRGB::INVALID; frame.cloud.points.len()];
+    let r = p
+        .process(&FrameInput {
+            points: &nan,
+            width: frame.cloud.width,
+            height: frame.cloud.height,
+            frame: InputFrame::Base,
+            viewpoint: None,
+        })
+        .unwrap();
+    let u = r.track.unwrap();
+    assert!(r.objects.is_empty());
+    assert_eq!((u.status, u.candidate), (TrackStatus::Lost, None), "{u:?}");
+    assert!(p.full_resolution().is_empty());
+}
