@@ -209,8 +209,10 @@ pub struct ImprovedParams {
     pub footprint_cell_m: f32,
     /// Clearance wanted between each jaw and the object before closing (m). Default 0.01.
     pub clearance_m: f32,
-    /// Least clearance accepted when the gripper cannot open wider (m). Default 0.003:
-    /// about twice the Kinect's depth noise at 1 m.
+    /// Least clearance accepted when the gripper cannot open wider (m). Default 0.002: the
+    /// jaws' 68 mm hold a 66 mm can only below 3 mm, and the footprint's trimmed edges
+    /// already read 1–3 mm wide (`grasp-eval`, 50 poses: 6.6 cm can 58 % at 0.003, 86 % at
+    /// 0.002, 74 % at 0.001, where the jaws start to land on the rim).
     pub min_clearance_m: f32,
     /// Largest angle between a contact's outline normal and the closing axis (deg), a margin
     /// inside the friction cone (26.6° for μ = 0.5). Default 15.
@@ -225,6 +227,10 @@ pub struct ImprovedParams {
     /// Weight of the contact angles against the distance from the centre (m per rad) in the
     /// ranking. Default 0.02.
     pub angle_weight_m_per_rad: f32,
+    /// When the footprint search finds no candidate, take the thesis method's (2.2.2–2.2.4),
+    /// checked the same way. Default true (`grasp-eval`, 50 poses: the mustard bottle 14 %
+    /// without, the thesis method alone 46 %).
+    pub thesis_fallback: bool,
 }
 
 impl Default for ImprovedParams {
@@ -234,11 +240,12 @@ impl Default for ImprovedParams {
             line_step_m: 0.005,
             footprint_cell_m: 0.003,
             clearance_m: 0.01,
-            min_clearance_m: 0.003,
+            min_clearance_m: 0.002,
             max_contact_angle_deg: 15.0,
             depth_fraction: 0.75,
             max_lever_arm_m: 0.04,
             angle_weight_m_per_rad: 0.02,
+            thesis_fallback: true,
         }
     }
 }

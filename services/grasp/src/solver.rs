@@ -253,8 +253,11 @@ impl GraspSolver {
             GraspPath::SpecialViewpoint
         };
         let mut surface_steps = None;
-        let (candidates, path): (Vec<Candidate>, GraspPath) = match c.method {
-            Method::Thesis => {
+        // 2.2.2–2.2.4 as the thesis writes them; 2.2.3 also when the surface path left no
+        // candidate (the thesis does not say what happens then; the first estimate is the
+        // grasp it still has).
+        let mut thesis_candidates =
+            |surface_steps: &mut Option<_>| {
                 let mut cands = Vec::new();
                 if path == GraspPath::SurfaceEstimate
                     && let (Some(cut1_tree), Some(cut2_tree)) =
@@ -267,7 +270,7 @@ impl GraspSolver {
                         cut2_tree: &cut2_tree,
                     };
                     let result = surface_grasp_candidates(&clouds, &support, &first, &axis, t);
-                    surface_steps = Some((result.tip1, result.tip2));
+                    *surface_steps = Some((result.tip1, result.tip2));
                     cands.extend(result.candidates.iter().map(|s| Candidate {
                         points: s.grasp,
                         opening_m: s.grasp.opening_m(),
@@ -275,8 +278,6 @@ impl GraspSolver {
                         thesis_score: Some(s.score),
                     }));
                 }
-                // 2.2.3; also when the surface path left no candidate (the thesis does not
-                // say what happens then; the first estimate is the grasp it still has).
                 let mut taken = path;
                 if cands.is_empty() {
                     taken = GraspPath::SpecialViewpoint;
@@ -290,7 +291,9 @@ impl GraspSolver {
                     }));
                 }
                 (cands, taken)
-            }
+            };
+        let (candidates, path): (Vec<Candidate>, GraspPath) = match c.method {
+            Method::Thesis => thesis_candidates(&mut surface_steps),
             Method::Improved => {
                 let search = footprint_search(
                     &init,
@@ -301,7 +304,7 @@ impl GraspSolver {
                     &c.improved,
                 );
                 let max_angle = c.improved.max_contact_angle_deg.to_radians().max(1e-6);
-                let cands = search
+                let cands: Vec<Candidate> = search
                     .candidates
                     .iter()
                     .map(|f| Candidate {
@@ -315,7 +318,18 @@ impl GraspSolver {
                         thesis_score: None,
                     })
                     .collect();
-                (cands, path)
+                if cands.is_empty()
+                    && c.improved.thesis_fallback
+                    && least_width <= c.gripper.max_opening_m - 2.0 * c.improved.min_clearance_m
+                {
+                    // No line across the footprint holds: an outline the prism assumption
+                    // reads wrong (a bottle's cap and shoulder). The thesis' candidates then
+                    // still go through the same checks; not on an object too wide for the
+                    // jaws everywhere, where they would only come down on it.
+                    thesis_candidates(&mut surface_steps)
+                } else {
+                    (cands, path)
+                }
             }
         };
 

@@ -327,3 +327,42 @@ fn the_message_carries_the_grasp() {
     assert_eq!(m.finger_tips_m[0], <[f32; 3]>::from(g.points.tip1.coords));
     assert!((0.0..=1.0).contains(&m.quality));
 }
+
+#[test]
+fn where_the_footprint_search_finds_nothing_the_thesis_candidates_are_tried() {
+    // A can, with the footprint search's contact-angle limit so tight that no line across
+    // the (noisy) outline passes it: the search finds nothing, and with the fallback the
+    // thesis method's grasp is what comes out, checked the same way.
+    let points = can_view(0.8, 0.0, 0.03, 0.1);
+    let strict = |thesis_fallback| {
+        GraspSolver::new(GraspConfig {
+            method: Method::Improved,
+            improved: grasp::config::ImprovedParams {
+                max_contact_angle_deg: 1e-4,
+                thesis_fallback,
+                ..Default::default()
+            },
+            ..Default::default()
+        })
+        .solve(&GraspRequest {
+            points: &points,
+            table_z_m: Some(TABLE_Z),
+        })
+    };
+    let alone = strict(false);
+    assert_eq!(alone.verdict, GraspVerdict::NoCandidate, "{}", alone.reason);
+    let thesis = solve(&points, Method::Thesis);
+    assert!(
+        thesis.is_graspable(),
+        "{:?}: {}",
+        thesis.verdict,
+        thesis.reason
+    );
+    let with_fallback = strict(true);
+    assert_graspable(&with_fallback, Point3::new(0.8, 0.0, TABLE_Z), 0.01);
+    assert_eq!(with_fallback.path, thesis.path);
+    assert_eq!(
+        with_fallback.grasp.unwrap().points.tcp,
+        thesis.grasp.unwrap().points.tcp
+    );
+}
