@@ -256,7 +256,7 @@ impl GraspSolver {
         // 2.2.2–2.2.4 as the thesis writes them; 2.2.3 also when the surface path left no
         // candidate (the thesis does not say what happens then; the first estimate is the
         // grasp it still has).
-        let mut thesis_candidates =
+        let thesis_candidates =
             |surface_steps: &mut Option<_>| {
                 let mut cands = Vec::new();
                 if path == GraspPath::SurfaceEstimate
