@@ -8,10 +8,14 @@ use std::cell::Cell;
 use std::path::Path;
 
 use perception::config::PerceptionConfig;
-use perception::pipeline::{FrameInput, FrameResult, InputFrame, Perception};
+use perception::pipeline::{FrameResult, Perception};
 use sim::render::{KinectSim, SimFrame};
 use sim::scene::parse_scene;
 use sim::truth::{render_scene, scene_poses};
+
+mod common;
+
+use common::base_frame;
 
 struct Counting;
 
@@ -99,16 +103,6 @@ fn frames() -> Vec<SimFrame> {
         .collect()
 }
 
-fn input(frame: &SimFrame) -> FrameInput<'_> {
-    FrameInput {
-        points: &frame.cloud.points,
-        width: frame.cloud.width,
-        height: frame.cloud.height,
-        frame: InputFrame::Base,
-        viewpoint: Some(frame.cloud.viewpoint.translation),
-    }
-}
-
 #[test]
 fn a_frame_in_steady_state_allocates_nothing() {
     let frames = frames();
@@ -117,7 +111,7 @@ fn a_frame_in_steady_state_allocates_nothing() {
     // Warm up: the buffers grow to what these frames need.
     for _ in 0..3 {
         for f in &frames {
-            p.process_into(&input(f), &mut result).unwrap();
+            p.process_into(&base_frame(f), &mut result).unwrap();
         }
     }
     let track = result.track.expect("tracking ran");
@@ -135,13 +129,13 @@ fn a_frame_in_steady_state_allocates_nothing() {
     assert!(!p.full_resolution().is_empty());
     let counted = allocations(|| {
         for f in &frames {
-            p.process_into(&input(f), &mut result).unwrap();
+            p.process_into(&base_frame(f), &mut result).unwrap();
         }
     });
     assert_eq!(counted, 0, "allocations in {} frames", frames.len());
     // The counter does count: a frame through `process`, which returns a new result, does.
     let counted = allocations(|| {
-        let r = p.process(&input(&frames[0])).unwrap();
+        let r = p.process(&base_frame(&frames[0])).unwrap();
         assert!(!r.objects.is_empty());
     });
     assert!(counted > 0);

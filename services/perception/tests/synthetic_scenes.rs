@@ -8,11 +8,13 @@ use perception::config::PerceptionConfig;
 use perception::pipeline::{FrameInput, InputFrame, Perception, PerceptionError};
 use shared_types::PointXYZRGB;
 use shared_types::msg::tracked::TrackStatus;
-use sim::render::{KinectSim, SimFrame};
+use sim::render::KinectSim;
 use sim::scene::{Scene, load_scene};
 use sim::truth::{render_scene, scene_poses};
 
 mod common;
+
+use common::base_frame;
 
 fn scene(name: &str) -> Scene {
     load_scene(
@@ -21,16 +23,6 @@ fn scene(name: &str) -> Scene {
             .join(name),
     )
     .unwrap()
-}
-
-fn base_frame(frame: &SimFrame) -> FrameInput<'_> {
-    FrameInput {
-        points: &frame.cloud.points,
-        width: frame.cloud.width,
-        height: frame.cloud.height,
-        frame: InputFrame::Base,
-        viewpoint: Some(frame.cloud.viewpoint.translation),
-    }
 }
 
 #[test]

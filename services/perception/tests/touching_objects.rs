@@ -5,7 +5,7 @@
 use std::path::{Path, PathBuf};
 
 use perception::config::PerceptionConfig;
-use perception::pipeline::{FrameInput, InputFrame, Perception};
+use perception::pipeline::Perception;
 use sim::render::{KinectSim, SimFrame};
 use sim::scene::{Scene, parse_scene};
 use sim::truth::{render_scene, scene_poses};
@@ -37,15 +37,7 @@ fn segment(scene: &Scene, config: PerceptionConfig, seed: u64) -> (SimFrame, Vec
     let mut sensor = KinectSim::new(scene.camera.clone(), seed);
     let frame = render_scene(&mut sensor, scene, &scene_poses(scene));
     let mut p = Perception::new(config);
-    let result = p
-        .segment(&FrameInput {
-            points: &frame.cloud.points,
-            width: frame.cloud.width,
-            height: frame.cloud.height,
-            frame: InputFrame::Base,
-            viewpoint: Some(frame.cloud.viewpoint.translation),
-        })
-        .unwrap();
+    let result = p.segment(&common::base_frame(&frame)).unwrap();
     let mut labels = Vec::new();
     p.raw_labels(frame.cloud.points.len(), &mut labels);
     (frame, labels, result.objects.len())

@@ -520,6 +520,25 @@ mod tests {
         Plane::from_point_normal(&Point3::origin(), &Vector3::z()).unwrap()
     }
 
+    /// [`split_convex`] with the test's table, the clusters' tolerance and fresh buffers.
+    fn split(
+        grid: &VoxelGrid,
+        viewpoint: Option<Point3<f32>>,
+        params: &ConvexSplitParams,
+        clusters: &mut Vec<Cluster>,
+    ) {
+        split_convex(
+            grid,
+            &table(),
+            viewpoint,
+            0.02,
+            params,
+            &mut ConvexSplitScratch::default(),
+            &mut Vec::new(),
+            clusters,
+        );
+    }
+
     const SENSOR: Point3<f32> = Point3::new(-0.8, 0.4, 0.6);
 
     #[test]
@@ -533,17 +552,7 @@ mod tests {
         let (grid, mut clusters) = clusters_of(&points);
         assert_eq!(clusters.len(), 1, "one Euclidean cluster to start with");
         let n = clusters[0].members.len();
-        let mut scratch = ConvexSplitScratch::default();
-        split_convex(
-            &grid,
-            &table(),
-            Some(SENSOR),
-            0.02,
-            &Default::default(),
-            &mut scratch,
-            &mut Vec::new(),
-            &mut clusters,
-        );
+        split(&grid, Some(SENSOR), &Default::default(), &mut clusters);
         assert_eq!(clusters.len(), 2, "{clusters:?}");
         assert_eq!(clusters.iter().map(|c| c.members.len()).sum::<usize>(), n);
         let mut ys: Vec<f32> = clusters.iter().map(|c| c.centroid.y).collect();
@@ -562,18 +571,8 @@ mod tests {
     fn one_box_stays_whole_and_without_a_viewpoint_nothing_is_split() {
         let points = boxes(&[([0.0, -0.08, 0.0], [0.06, 0.08, 0.15])]);
         let (grid, mut clusters) = clusters_of(&points);
-        let mut scratch = ConvexSplitScratch::default();
         let p = ConvexSplitParams::default();
-        split_convex(
-            &grid,
-            &table(),
-            Some(SENSOR),
-            0.02,
-            &p,
-            &mut scratch,
-            &mut Vec::new(),
-            &mut clusters,
-        );
+        split(&grid, Some(SENSOR), &p, &mut clusters);
         assert_eq!(clusters.len(), 1);
 
         let points = boxes(&[
@@ -581,31 +580,13 @@ mod tests {
             ([0.03, 0.002, 0.0], [0.09, 0.08, 0.09]),
         ]);
         let (grid, mut clusters) = clusters_of(&points);
-        split_convex(
-            &grid,
-            &table(),
-            None,
-            0.02,
-            &p,
-            &mut scratch,
-            &mut Vec::new(),
-            &mut clusters,
-        );
+        split(&grid, None, &p, &mut clusters);
         assert_eq!(clusters.len(), 1);
         let off = ConvexSplitParams {
             enabled: false,
             ..p
         };
-        split_convex(
-            &grid,
-            &table(),
-            Some(SENSOR),
-            0.02,
-            &off,
-            &mut scratch,
-            &mut Vec::new(),
-            &mut clusters,
-        );
+        split(&grid, Some(SENSOR), &off, &mut clusters);
         assert_eq!(clusters.len(), 1);
     }
 
@@ -619,18 +600,8 @@ mod tests {
         ]);
         let (grid, mut clusters) = clusters_of(&points);
         assert_eq!(clusters.len(), 1);
-        let mut scratch = ConvexSplitScratch::default();
         let p = ConvexSplitParams::default();
-        split_convex(
-            &grid,
-            &table(),
-            Some(SENSOR),
-            0.02,
-            &p,
-            &mut scratch,
-            &mut Vec::new(),
-            &mut clusters,
-        );
+        split(&grid, Some(SENSOR), &p, &mut clusters);
         assert_eq!(clusters.len(), 1, "{clusters:?}");
     }
 }

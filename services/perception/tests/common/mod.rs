@@ -1,7 +1,23 @@
-//! Scoring shared by the simulated-scene tests.
+//! Inputs and scoring shared by the simulated-scene tests.
 
 use std::collections::HashMap;
 
+use perception::pipeline::{FrameInput, InputFrame};
+use sim::render::SimFrame;
+
+/// A simulated frame as capture publishes it: base frame, the camera as viewpoint.
+#[allow(dead_code)] // not every test binary that shares this module uses it
+pub fn base_frame(frame: &SimFrame) -> FrameInput<'_> {
+    FrameInput {
+        points: &frame.cloud.points,
+        width: frame.cloud.width,
+        height: frame.cloud.height,
+        frame: InputFrame::Base,
+        viewpoint: Some(frame.cloud.viewpoint.translation),
+    }
+}
+
+#[allow(dead_code)]
 /// For each true label (> 0) of `truth`, the best IoU any predicted cluster label (> 0) of
 /// `predicted` reaches with it (per pixel, both slices in the same order).
 pub fn best_ious(truth: &[u16], predicted: &[u16]) -> HashMap<u16, f64> {
