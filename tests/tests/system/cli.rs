@@ -302,13 +302,8 @@ fn sim_render_refuses_a_bad_scene_naming_it() {
     assert!(!dir.path().join("x.pcd").exists());
 }
 
-#[test]
-fn segment_labels_every_point_of_a_sensor_pcd_and_reports_objects_and_stage_times() {
-    let Some(input) = data_file("mosd/learn0.pcd") else {
-        return;
-    };
-    let dir = TempDir::new("cli_segment");
-    let out = dir.path().join("labels.pcd");
+/// `autodidact segment IN --out OUT --json`: the parsed report and its text.
+fn segment_json(input: &std::path::Path, out: &std::path::Path) -> (serde_json::Value, String) {
     let json = autodidact(&[
         "segment",
         input.to_str().unwrap(),
@@ -316,8 +311,18 @@ fn segment_labels_every_point_of_a_sensor_pcd_and_reports_objects_and_stage_time
         out.to_str().unwrap(),
         "--json",
     ]);
-    let v: serde_json::Value =
-        serde_json::from_str(&json).unwrap_or_else(|e| panic!("{e}: {json}"));
+    let v = serde_json::from_str(&json).unwrap_or_else(|e| panic!("{e}: {json}"));
+    (v, json)
+}
+
+#[test]
+fn segment_labels_every_point_of_a_sensor_pcd_and_reports_objects_and_stage_times() {
+    let Some(input) = data_file("mosd/learn0.pcd") else {
+        return;
+    };
+    let dir = TempDir::new("cli_segment");
+    let out = dir.path().join("labels.pcd");
+    let (v, json) = segment_json(&input, &out);
     let objects = v["objects"].as_array().unwrap();
     assert_eq!(objects.len(), 2, "{json}");
     assert_eq!(objects[0]["label"], 1);
@@ -361,16 +366,7 @@ fn segment_takes_a_sensor_pcd_with_a_rotated_viewpoint_as_camera_frame() {
         return;
     };
     let dir = TempDir::new("cli_segment_mug");
-    let out = dir.path().join("labels.pcd");
-    let json = autodidact(&[
-        "segment",
-        input.to_str().unwrap(),
-        "--out",
-        out.to_str().unwrap(),
-        "--json",
-    ]);
-    let v: serde_json::Value =
-        serde_json::from_str(&json).unwrap_or_else(|e| panic!("{e}: {json}"));
+    let (v, json) = segment_json(&input, &dir.path().join("labels.pcd"));
     assert!(v["frame"].as_str().unwrap().starts_with("camera"), "{json}");
     let objects = v["objects"].as_array().unwrap();
     assert!(
