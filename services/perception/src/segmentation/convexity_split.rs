@@ -31,7 +31,7 @@ use nalgebra::{Point3, Vector3};
 use serde::{Deserialize, Serialize};
 
 use crate::geometry::{CovarianceAccumulator, Plane};
-use crate::segmentation::euclidean_clusters::{Cluster, summarise};
+use crate::segmentation::euclidean_clusters::{Cluster, summarise, take_list};
 use crate::voxel_grid::VoxelGrid;
 
 /// Parameters of [`split_convex`].
@@ -91,6 +91,7 @@ pub struct ConvexSplitScratch {
     offsets: Vec<u32>,
     targets: Vec<u32>,
     weights: Vec<f32>,
+    concave: Vec<bool>,
     degree: Vec<f32>,
     normalized: Vec<f32>,
     first: Vec<f32>,
@@ -155,12 +156,7 @@ pub fn split_convex(
                 members,
             )
             .then(|| {
-                let mut take = || {
-                    let mut v = spare.pop().unwrap_or_default();
-                    v.clear();
-                    v
-                };
-                let (mut first, mut second) = (take(), take());
+                let (mut first, mut second) = (take_list(spare), take_list(spare));
                 for (l, &m) in members.iter().enumerate() {
                     if scratch.in_first[l] {
                         first.push(m);
@@ -247,7 +243,7 @@ fn seam_cut(
                 continue;
             }
             cut += 1;
-            if s.weights[e] < 1.0 {
+            if s.concave[e] {
                 cut_concave += 1;
                 let h = (height(a) + height(b)) * 0.5;
                 seam_low = seam_low.min(h);
@@ -255,13 +251,9 @@ fn seam_cut(
             }
         }
     }
-    if (cut_concave as f32) < params.min_seam_concave * cut as f32
-        || seam_low > ground
-        || seam_high - seam_low < params.min_seam_height_m
-    {
-        return false;
-    }
-    true
+    cut_concave as f32 >= params.min_seam_concave * cut as f32
+        && seam_low <= ground
+        && seam_high - seam_low >= params.min_seam_height_m
 }
 
 /// Each member's normal from its neighbours in the cluster, facing the sensor (`None` where
@@ -305,6 +297,7 @@ fn connection_graph(
     s.offsets.clear();
     s.targets.clear();
     s.weights.clear();
+    s.concave.clear();
     s.degree.clear();
     let mut concave = 0;
     for (a, &m) in members.iter().enumerate() {
@@ -333,6 +326,7 @@ fn connection_graph(
             };
             s.targets.push(b);
             s.weights.push(w);
+            s.concave.push(is_concave);
             degree += w;
         });
         // An isolated point (none within the tolerance) still needs a degree to divide by.

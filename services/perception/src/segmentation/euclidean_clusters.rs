@@ -59,13 +59,11 @@ pub struct ClusterScratch {
     pub spare: Vec<Vec<u32>>,
 }
 
-impl ClusterScratch {
-    /// An empty member list, from the spares when there is one.
-    pub fn take_list(&mut self) -> Vec<u32> {
-        let mut v = self.spare.pop().unwrap_or_default();
-        v.clear();
-        v
-    }
+/// An empty member list from `spare` when there is one (no allocation), else a new one.
+pub fn take_list(spare: &mut Vec<Vec<u32>>) -> Vec<u32> {
+    let mut v = spare.pop().unwrap_or_default();
+    v.clear();
+    v
 }
 
 /// Clusters the alive points of `grid` into `out` (cleared first), largest first.
@@ -106,7 +104,7 @@ pub fn euclidean_clusters(
         if size < params.min_points || size > params.max_points {
             continue;
         }
-        let mut members = scratch.take_list();
+        let mut members = take_list(&mut scratch.spare);
         members.extend_from_slice(&scratch.queue);
         out.push(summarise(grid, members));
     }

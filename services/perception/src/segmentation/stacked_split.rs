@@ -16,7 +16,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::geometry::{CovarianceAccumulator, Plane};
 use crate::preprocess::plane_fit::{NormalConstraint, RansacParams, RansacScratch, ransac_plane};
-use crate::segmentation::euclidean_clusters::{Cluster, summarise};
+use crate::segmentation::euclidean_clusters::{Cluster, summarise, take_list};
 use crate::voxel_grid::VoxelGrid;
 
 /// Parameters of [`split_stacked`].
@@ -153,12 +153,7 @@ pub fn split_stacked(
             clusters.push(c);
             continue;
         }
-        let mut take = || {
-            let mut v = spare.pop().unwrap_or_default();
-            v.clear();
-            v
-        };
-        let (mut upper, mut lower) = (take(), take());
+        let (mut upper, mut lower) = (take_list(spare), take_list(spare));
         for &i in &c.members {
             if above(i) {
                 upper.push(i)
