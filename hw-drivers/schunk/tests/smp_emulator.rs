@@ -433,12 +433,22 @@ fn the_reference_exchanges_of_1_2_11_go_over_the_bus_byte_for_byte() {
     g.emergency_stop().unwrap();
     assert!(g.detailed_error().unwrap().is_some());
     g.ack().unwrap();
+    // The module's error impulse (0x30C) follows its reply to the emergency stop, but the
+    // master may already have sent its next request: two senders, and a slow VM lets either
+    // reach the bus first. The impulse must come after that reply; the rest keeps its order.
+    let mut seen = sniffed(sniffer.as_ref());
+    let impulse = CanFrame::new(0x30C, &[0x02, 0x88, 0xD9]).unwrap();
+    let at = seen.iter().position(|f| *f == impulse);
+    assert!(
+        at.is_some_and(|i| i >= 2),
+        "the error impulse after the reply: {seen:?}"
+    );
+    seen.retain(|f| *f != impulse);
     assert_eq!(
-        sniffed(sniffer.as_ref()),
+        seen,
         frames(&[
             (0x50C, &[0x01, 0x90]),
             (0x70C, &[0x03, 0x90, 0x4F, 0x4B]),
-            (0x30C, &[0x02, 0x88, 0xD9]),
             (0x50C, &[0x01, 0x96]),
             (0x70C, &[0x07, 0x96, 0x88, 0xD9, 0x00, 0x00, 0x00, 0x00]),
             (0x50C, &[0x01, 0x8B]),
