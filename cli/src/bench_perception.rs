@@ -35,7 +35,14 @@ pub struct PclStage {
 pub struct PerceptionBench {
     pub input: String,
     pub frames: usize,
+    /// The service's chain (`process`): tracking, and once locked only the pixels that can
+    /// see the focus box (fig. 1.9), preprocessing 2 included.
     pub ours: Vec<StageFigures>,
+    /// Fraction of the frame's pixels the tracked chain read (median over the frames).
+    pub tracked_pixels_fraction: f64,
+    /// Every frame read whole (`segment`: no lock, no focus, no preprocessing 2), the same
+    /// frames interleaved with the tracked ones.
+    pub whole_frame: Vec<StageFigures>,
     pub objects: usize,
     pub pcl: Option<Vec<PclStage>>,
     pub pcl_total_ms: Option<f64>,
@@ -45,6 +52,9 @@ pub struct PerceptionBench {
     /// p50 summed, and PCL's total over it.
     pub same_stages_p50_ms: f64,
     pub same_stages_speedup: Option<f64>,
+    /// The same five stages reading every frame whole, and PCL's total over them.
+    pub whole_frame_same_stages_p50_ms: f64,
+    pub whole_frame_same_stages_speedup: Option<f64>,
     /// One read of the frame (every point's coordinates summed where finite), p50 ms: the
     /// least any chain that looks at every point spends, and PCL's total over it, the
     /// largest ratio any implementation could reach.
@@ -70,6 +80,7 @@ pub fn run(input: &Path, frames: usize, with_pcl: bool) -> Result<PerceptionBenc
     let cloud = cloud_io::read_cloud(input).map_err(|e| e.to_string())?;
     let config = PerceptionConfig::default();
     let mut perception = Perception::new(config.clone());
+    let mut whole = Perception::new(config.clone());
     let frame = FrameInput {
         points: &cloud.points,
         width: cloud.width,
@@ -93,26 +104,46 @@ pub fn run(input: &Path, frames: usize, with_pcl: bool) -> Result<PerceptionBenc
     }
     let one_read_p50_ms = percentiles(&reads).map_or(0.0, |p| p.p50_us / 1e3);
     let mut all = Vec::with_capacity(frames);
+    let mut all_whole = Vec::with_capacity(frames);
+    let mut fractions = Vec::with_capacity(frames);
     let mut objects = 0;
-    perception.process(&frame).map_err(|e| e.to_string())?; // warm the buffers
+    // Warm the buffers (and lock).
+    perception.process(&frame).map_err(|e| e.to_string())?;
+    whole.segment(&frame).map_err(|e| e.to_string())?;
+    let mut result = perception::pipeline::FrameResult::default();
+    let mut whole_result = perception::pipeline::FrameResult::default();
     for _ in 0..frames {
-        let r = perception.process(&frame).map_err(|e| e.to_string())?;
-        objects = r.objects.len();
-        all.push(r.times);
+        // Interleaved: both chains see the machine in the same state.
+        whole
+            .segment_into(&frame, &mut whole_result)
+            .map_err(|e| e.to_string())?;
+        all_whole.push(whole_result.times);
+        perception
+            .process_into(&frame, &mut result)
+            .map_err(|e| e.to_string())?;
+        objects = result.objects.len();
+        fractions.push(result.pixels_read as f64 / cloud.points.len().max(1) as f64);
+        all.push(result.times);
     }
-    let ours = STAGES
-        .iter()
-        .map(|(stage, get)| {
-            let ns: Vec<u64> = all.iter().map(|t| (get(t) * 1e6) as u64).collect();
-            let p = percentiles(&ns).expect("frames > 0");
-            StageFigures {
-                stage,
-                p50_ms: p.p50_us / 1e3,
-                p99_ms: p.p99_us / 1e3,
-                max_ms: p.max_us / 1e3,
-            }
-        })
-        .collect::<Vec<_>>();
+    let figures = |all: &[StageTimes]| {
+        STAGES
+            .iter()
+            .map(|(stage, get)| {
+                let ns: Vec<u64> = all.iter().map(|t| (get(t) * 1e6) as u64).collect();
+                let p = percentiles(&ns).expect("frames > 0");
+                StageFigures {
+                    stage,
+                    p50_ms: p.p50_us / 1e3,
+                    p99_ms: p.p99_us / 1e3,
+                    max_ms: p.max_us / 1e3,
+                }
+            })
+            .collect::<Vec<_>>()
+    };
+    let ours = figures(&all);
+    let whole_frame = figures(&all_whole);
+    fractions.sort_by(f64::total_cmp);
+    let tracked_pixels_fraction = fractions.get(fractions.len() / 2).copied().unwrap_or(1.0);
     let pcl = if with_pcl {
         Some(pcl_chain(input, &config)?)
     } else {
@@ -122,11 +153,17 @@ pub fn run(input: &Path, frames: usize, with_pcl: bool) -> Result<PerceptionBenc
         .as_ref()
         .map(|s| s.iter().map(|s| s.compute_ms).sum::<f64>());
     let ours_total = ours.last().map(|s| s.p50_ms).unwrap_or(0.0);
-    let same_stages_p50_ms = ours
-        .iter()
-        .filter(|s| ["downsample", "outliers", "smoothing", "plane", "clusters"].contains(&s.stage))
-        .map(|s| s.p50_ms)
-        .sum::<f64>();
+    let same_stages = |figures: &[StageFigures]| {
+        figures
+            .iter()
+            .filter(|s| {
+                ["downsample", "outliers", "smoothing", "plane", "clusters"].contains(&s.stage)
+            })
+            .map(|s| s.p50_ms)
+            .sum::<f64>()
+    };
+    let same_stages_p50_ms = same_stages(&ours);
+    let whole_frame_same_stages_p50_ms = same_stages(&whole_frame);
     Ok(PerceptionBench {
         input: input.display().to_string(),
         frames,
@@ -134,6 +171,10 @@ pub fn run(input: &Path, frames: usize, with_pcl: bool) -> Result<PerceptionBenc
         speedup_p50: pcl_total_ms.map(|p| p / ours_total),
         same_stages_p50_ms,
         same_stages_speedup: pcl_total_ms.map(|p| p / same_stages_p50_ms),
+        whole_frame_same_stages_p50_ms,
+        whole_frame_same_stages_speedup: pcl_total_ms.map(|p| p / whole_frame_same_stages_p50_ms),
+        tracked_pixels_fraction,
+        whole_frame,
         one_read_p50_ms,
         one_read_bound: pcl_total_ms.map(|p| p / one_read_p50_ms),
         pcl_total_ms,
@@ -278,13 +319,22 @@ pub fn print(b: &PerceptionBench) {
         b.input, b.frames, b.objects
     );
     println!(
-        "  {:<18} {:>9} {:>9} {:>9}",
-        "stage (ms)", "p50", "p99", "max"
+        "  {:<18} {:>29} | {:>29}",
+        "",
+        "every frame read whole",
+        format!(
+            "tracked ({:.0} % of the pixels)",
+            100.0 * b.tracked_pixels_fraction
+        )
     );
-    for s in &b.ours {
+    println!(
+        "  {:<18} {:>9} {:>9} {:>9} | {:>9} {:>9} {:>9}",
+        "stage (ms)", "p50", "p99", "max", "p50", "p99", "max"
+    );
+    for (w, s) in b.whole_frame.iter().zip(&b.ours) {
         println!(
-            "  {:<18} {:>9.2} {:>9.2} {:>9.2}",
-            s.stage, s.p50_ms, s.p99_ms, s.max_ms
+            "  {:<18} {:>9.2} {:>9.2} {:>9.2} | {:>9.2} {:>9.2} {:>9.2}",
+            s.stage, w.p50_ms, w.p99_ms, w.max_ms, s.p50_ms, s.p99_ms, s.max_ms
         );
     }
     if let Some(pcl) = &b.pcl {
@@ -298,15 +348,20 @@ pub fn print(b: &PerceptionBench) {
             );
         }
         println!(
-            "  PCL total {:.1} ms; ours p50 {:.2} ms: {:.1}x",
+            "  PCL total {:.1} ms; ours tracked, whole chain with preprocessing 2, p50 {:.2} ms: {:.1}x",
             b.pcl_total_ms.unwrap_or(0.0),
             b.ours.last().map(|s| s.p50_ms).unwrap_or(0.0),
             b.speedup_p50.unwrap_or(0.0)
         );
         println!(
-            "  the same five stages of ours p50 {:.2} ms: {:.1}x; one read of the frame p50 {:.2} ms: no chain that reads every point can be more than {:.0}x faster",
+            "  the same five stages of ours p50: {:.2} ms reading every frame whole: {:.1}x; {:.2} ms tracked: {:.1}x",
+            b.whole_frame_same_stages_p50_ms,
+            b.whole_frame_same_stages_speedup.unwrap_or(0.0),
             b.same_stages_p50_ms,
             b.same_stages_speedup.unwrap_or(0.0),
+        );
+        println!(
+            "  one read of the frame p50 {:.2} ms: no chain that reads every point can be more than {:.0}x faster",
             b.one_read_p50_ms,
             b.one_read_bound.unwrap_or(0.0)
         );

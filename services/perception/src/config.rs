@@ -229,6 +229,7 @@ impl Validate for PerceptionConfig {
             v.in_range("max_jump_m", t.max_jump_m, 0.001, 1.0);
             v.in_range("max_misses", t.max_misses, 1, 10_000);
             v.in_range("focus_half_size_m", t.focus_half_size_m, 0.02, 2.0);
+            v.in_range("focus_margin_m", t.focus_margin_m, 0.0, 1.0);
         });
         v.section("outliers", |v| {
             if let Some(r) = &self.outliers.radius {

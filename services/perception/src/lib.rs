@@ -7,9 +7,11 @@
 //! | [`preprocess`] | 1.2.1 | outlier removal, smoothing (stairway effect, fig. 1.6), plane fitting |
 //! | [`segmentation`] | 1.2.2 | Euclidean clusters |
 //! | [`tracking`] | 1.2.3 | lock, follow, lose, re-lock; the focus box of fig. 1.9 |
+//! | [`focus_window`] | 1.2.3 | the focus box as the image rectangle that can see it |
 //! | [`pipeline`] | fig. 1.3 | the chain of one frame, "preprocessing 2" (1.2.6), stage times |
 //! | [`config`] | — | `config/perception.toml` |
 pub mod config;
+pub mod focus_window;
 pub mod geometry;
 pub mod pipeline;
 pub mod preprocess;

@@ -22,7 +22,8 @@ use serde::Serialize;
 use shared_types::PointXYZRGB;
 
 use crate::config::PerceptionConfig;
-use crate::geometry::Plane;
+use crate::focus_window::{PixelWindow, RayProjection};
+use crate::geometry::{CovarianceAccumulator, Plane};
 use crate::preprocess::outlier_removal::{
     OutlierScratch, organized_radius_outlier_removal, radius_outlier_removal,
     statistical_outlier_removal,
@@ -113,6 +114,9 @@ pub struct FrameResult {
     pub working_to_input: Isometry3<f32>,
     /// The tracker's verdict (only from [`Perception::process`]).
     pub track: Option<TrackUpdate>,
+    /// Pixels (points) of the frame the chain read: all of them, or once an object is
+    /// tracked in an organized frame, the image rectangle that can see the focus box.
+    pub pixels_read: usize,
     pub times: StageTimes,
 }
 
@@ -122,6 +126,21 @@ pub struct Perception {
     grid: VoxelGrid,
     coarse: VoxelGrid,
     work: Vec<PointXYZRGB>,
+    /// The pixels read this frame (the focus window, or the whole frame).
+    window: PixelWindow,
+    /// Ray → pixel map of the frames' layout, fitted on the first tracked frame.
+    projection: Option<RayProjection>,
+    /// The layout no map could be fitted to (not refitted every frame).
+    unfit_layout: Option<(usize, usize, Point3<f32>)>,
+    /// Camera-frame input: the table frame found last (table → camera, crop box, table z),
+    /// reused while an object is tracked and the table stays where it was.
+    up: Option<(Isometry3<f32>, Aabb, f32)>,
+    /// The last frame's table (working frame), where the focus box ends below.
+    last_table: Option<Plane>,
+    /// The crop box of the last frame (working frame).
+    bounds: Aabb,
+    /// The tracked object's box in the last frame, when it was seen whole.
+    object_box: Option<Aabb>,
     candidates: Vec<Point3<f32>>,
     clusters: Vec<Cluster>,
     ransac: RansacScratch,
@@ -154,6 +173,16 @@ impl Perception {
             grid: VoxelGrid::default(),
             coarse: VoxelGrid::default(),
             work: Vec::new(),
+            window: PixelWindow::default(),
+            projection: None,
+            unfit_layout: None,
+            up: None,
+            last_table: None,
+            bounds: Aabb {
+                min: [0.0; 3],
+                max: [0.0; 3],
+            },
+            object_box: None,
             candidates: Vec::new(),
             clusters: Vec::new(),
             ransac: RansacScratch::default(),
@@ -187,6 +216,15 @@ impl Perception {
         Ok(result)
     }
 
+    /// [`Self::segment`] into a result kept by the caller (no allocation in steady state).
+    pub fn segment_into(
+        &mut self,
+        input: &FrameInput<'_>,
+        result: &mut FrameResult,
+    ) -> Result<(), PerceptionError> {
+        self.run(input, None, result)
+    }
+
     /// The whole chain with tracking: the tracked object's full-resolution crop is then in
     /// [`Self::full_resolution`], its low-resolution cluster in [`Self::low_resolution`].
     pub fn process(&mut self, input: &FrameInput<'_>) -> Result<FrameResult, PerceptionError> {
@@ -202,7 +240,7 @@ impl Perception {
         input: &FrameInput<'_>,
         result: &mut FrameResult,
     ) -> Result<(), PerceptionError> {
-        let focus = self.tracker.focus();
+        let focus = self.focus();
         self.run(input, focus, result)?;
         let t = Instant::now();
         // Reused between frames: the tracker's view of the clusters.
@@ -213,6 +251,18 @@ impl Perception {
                 points: c.members.len(),
             }));
         let update = self.tracker.update(&self.track_candidates);
+        self.object_box = update.candidate.and_then(|i| {
+            // Seen whole only if it does not reach the box it was looked for in.
+            let c = &self.clusters[i];
+            let (b, leaf) = (&self.bounds, self.config.voxel_grid.leaf_m);
+            let clipped = (0..2)
+                .any(|k| c.bbox_min[k] - b.min[k] < leaf || b.max[k] - c.bbox_max[k] < leaf)
+                || b.max[2] - c.bbox_max[2] < leaf;
+            (!clipped).then_some(Aabb {
+                min: c.bbox_min,
+                max: c.bbox_max,
+            })
+        });
         result.times.tracking_ms = ms(t);
         let t = Instant::now();
         self.full_points.clear();
@@ -251,7 +301,7 @@ impl Perception {
     fn run(
         &mut self,
         input: &FrameInput<'_>,
-        focus: Option<(Point3<f32>, f32)>,
+        focus: Option<Aabb>,
         out: &mut FrameResult,
     ) -> Result<(), PerceptionError> {
         let start = Instant::now();
@@ -259,6 +309,7 @@ impl Perception {
         out.table = None;
         out.working_to_input = Isometry3::identity();
         out.track = None;
+        out.pixels_read = 0;
         out.times = StageTimes::default();
         // Nothing of the last frame may reach the tracker when this one ends early.
         self.recycle_clusters();
@@ -271,63 +322,110 @@ impl Perception {
         }
         let cfg = self.config.clone();
         let times = &mut out.times;
+        let (width, height) = (input.width as usize, input.height as usize);
 
         // 1. The working frame and the crop box.
         let t = Instant::now();
-        let (working_to_input, bounds) = match input.frame {
+        let (working_to_input, bounds, up_reused) = match input.frame {
             InputFrame::Base => {
-                let mut b = Aabb {
+                let workspace = Aabb {
                     min: cfg.workspace.min_m,
                     max: cfg.workspace.max_m,
                 };
-                if let Some((c, h)) = focus {
-                    // Fig. 1.9: only the neighbourhood of the tracked centroid; the table
-                    // plane below it is still inside, so it can be found again.
-                    for k in 0..2 {
-                        b.min[k] = b.min[k].max(c[k] - h);
-                        b.max[k] = b.max[k].min(c[k] + h);
-                    }
-                    if (0..3).any(|k| b.min[k] >= b.max[k]) {
-                        b = Aabb {
-                            min: cfg.workspace.min_m,
-                            max: cfg.workspace.max_m,
-                        };
-                    }
-                }
-                (Isometry3::identity(), b)
+                // The last table under the tracked centroid.
+                let table_z = focus.zip(self.last_table).and_then(|(f, t)| {
+                    let n = t.normal;
+                    let c = [0, 1].map(|k| 0.5 * (f.min[k] + f.max[k]));
+                    (n.z > 0.5).then(|| -(t.d + n.x * c[0] + n.y * c[1]) / n.z)
+                });
+                (
+                    Isometry3::identity(),
+                    focus_box(workspace, focus, table_z),
+                    false,
+                )
             }
-            InputFrame::Camera => match self.find_up(input.points)? {
-                Some(frame) => frame,
-                None => {
-                    times.up_ms = ms(t);
-                    times.total_ms = ms(start);
-                    self.voxel_label.clear();
-                    self.grid = VoxelGrid::default();
-                    return Ok(());
-                }
+            InputFrame::Camera => match (focus, self.up) {
+                // A fixed camera's table does not move: while tracking, the last one is kept
+                // (checked against the table found below).
+                // Its crop box already ends 5 cm below the table.
+                (Some(_), Some((frame, b, _))) => (frame, focus_box(b, focus, None), true),
+                _ => match self.find_up(input.points)? {
+                    Some((frame, b, table_z)) => {
+                        self.up = Some((frame, b, table_z));
+                        (frame, focus_box(b, focus, None), false)
+                    }
+                    None => {
+                        self.up = None;
+                        times.up_ms = ms(t);
+                        times.total_ms = ms(start);
+                        self.voxel_label.clear();
+                        self.grid = VoxelGrid::default();
+                        out.pixels_read = input.points.len();
+                        return Ok(());
+                    }
+                },
             },
         };
         times.up_ms = ms(t);
 
-        // 2. Downsample (voxel grid) in the working frame.
+        // 2. Downsample (voxel grid) in the working frame: while tracking, over the pixels
+        // that can see the focus box only.
         let t = Instant::now();
+        // The layout was checked: width × height points (an unorganized cloud is one row).
+        let full = PixelWindow::full(width, height);
+        let window = match focus {
+            Some(_) if height > 1 && cfg.tracking.focus_window => self
+                .focus_window(input, &bounds, &working_to_input)
+                .unwrap_or(full),
+            _ => full,
+        };
+        self.transform_to_working(input, &working_to_input, &window);
         let source: &[PointXYZRGB] = if input.frame == InputFrame::Base {
             input.points
         } else {
-            let to_working = working_to_input.inverse();
-            self.work.clear();
-            self.work.extend(input.points.iter().map(|p| {
-                if p.is_finite() {
-                    let q = to_working * Point3::new(p.x, p.y, p.z);
-                    PointXYZRGB::new(q.x, q.y, q.z, p.rgb)
-                } else {
-                    *p
-                }
-            }));
             &self.work
         };
-        self.grid
-            .build(source, bounds, cfg.voxel_grid.leaf_m, |_, _| true)?;
+        self.grid.build_window(
+            source,
+            width,
+            window,
+            bounds,
+            cfg.voxel_grid.leaf_m,
+            |_, _| true,
+        )?;
+        let mut window = window;
+        // A point of the box on the window's border: the window was too small (a map that
+        // no longer fits); the whole frame, and a new map on the next tracked frame.
+        if window != full
+            && window.inner_border(width, height).any(|i| {
+                let p = &source[i];
+                p.is_finite() && bounds.contains(&[p.x, p.y, p.z])
+            })
+        {
+            self.projection = None;
+            window = full;
+            self.transform_to_working(input, &working_to_input, &window);
+            let source: &[PointXYZRGB] = if input.frame == InputFrame::Base {
+                input.points
+            } else {
+                &self.work
+            };
+            self.grid.build_window(
+                source,
+                width,
+                window,
+                bounds,
+                cfg.voxel_grid.leaf_m,
+                |_, _| true,
+            )?;
+        }
+        self.window = window;
+        self.bounds = bounds;
+        out.pixels_read = if up_reused || input.frame == InputFrame::Base {
+            window.area()
+        } else {
+            input.points.len()
+        };
         times.downsample_ms = ms(t);
 
         // 3. Outliers (thesis: "single points with no related neighbours").
@@ -342,8 +440,27 @@ impl Perception {
 
         // 5. Table (and walls).
         let t = Instant::now();
-        let table = self.remove_planes(&cfg);
+        // While tracking, the last table is the prior (same working frame: base, or a kept
+        // table frame).
+        let prior = match input.frame {
+            InputFrame::Base => focus.and(self.last_table),
+            InputFrame::Camera => self.last_table.filter(|_| up_reused),
+        };
+        let table = self.remove_planes(&cfg, prior);
         times.plane_ms = ms(t);
+        self.last_table = table;
+        if up_reused {
+            if !self.table_where_it_was(table.as_ref()) {
+                // The camera or the table moved: find "up" again on the next frame.
+                self.up = None;
+            }
+        } else if let Some(up) = &mut self.up {
+            // The table the frames kept will be compared with: this fit, not the coarse one.
+            match &table {
+                Some(t) => up.2 = -t.d,
+                None => self.up = None,
+            }
+        }
         let Some(table) = table else {
             self.voxel_label.clear();
             self.voxel_label.resize(self.grid.len(), 0);
@@ -424,11 +541,11 @@ impl Perception {
     }
 
     /// Finds the table in a camera-frame cloud; returns (table frame → camera frame, crop box
-    /// in the table frame), or `None` when no plane faces up.
+    /// in the table frame, the table's height in it), or `None` when no plane faces up.
     fn find_up(
         &mut self,
         raw: &[PointXYZRGB],
-    ) -> Result<Option<(Isometry3<f32>, Aabb)>, PerceptionError> {
+    ) -> Result<Option<(Isometry3<f32>, Aabb, f32)>, PerceptionError> {
         let w = &self.config.workspace;
         let depth = w.camera_max_depth_m;
         let half = depth; // a cone of ±45°·… fits in ±depth laterally
@@ -488,17 +605,121 @@ impl Perception {
                 table_z + w.max_object_height_m,
             ],
         };
-        Ok(Some((table_to_camera, bounds)))
+        Ok(Some((table_to_camera, bounds, table_z)))
+    }
+
+    /// The box preprocessing keeps while an object is locked (fig. 1.9): the neighbourhood of
+    /// its centroid, narrowed to its own box grown by the largest move and a margin once it
+    /// was seen whole.
+    fn focus(&self) -> Option<Aabb> {
+        let (c, half) = self.tracker.focus()?;
+        let cube = Aabb {
+            min: [c.x - half, c.y - half, c.z - half],
+            max: [c.x + half, c.y + half, c.z + half],
+        };
+        let Some(b) = self.object_box else {
+            return Some(cube);
+        };
+        let t = &self.config.tracking;
+        let grow = t.max_jump_m + t.focus_margin_m;
+        let tight = Aabb {
+            min: [0, 1, 2].map(|k| (b.min[k] - grow).max(cube.min[k])),
+            max: [0, 1, 2].map(|k| (b.max[k] + grow).min(cube.max[k])),
+        };
+        Some(if (0..3).all(|k| tight.min[k] < tight.max[k]) {
+            tight
+        } else {
+            cube
+        })
+    }
+
+    /// Whether the table found in a frame whose "up" was kept is that table: level within 5°
+    /// and within 2 cm of its height.
+    fn table_where_it_was(&self, table: Option<&Plane>) -> bool {
+        match (table, self.up) {
+            (Some(t), Some((_, _, z))) => {
+                t.normal.z >= 5f32.to_radians().cos() && ((-t.d) - z).abs() <= 0.02
+            }
+            _ => false,
+        }
+    }
+
+    /// The image rectangle that can see `bounds` (working frame), or `None` (read the whole
+    /// frame) when the layout has no map, the box is not in front of the camera, or the
+    /// frame no longer agrees with the map.
+    fn focus_window(
+        &mut self,
+        input: &FrameInput<'_>,
+        bounds: &Aabb,
+        working_to_input: &Isometry3<f32>,
+    ) -> Option<PixelWindow> {
+        let (width, height) = (input.width as usize, input.height as usize);
+        let centre = match input.frame {
+            InputFrame::Camera => Point3::origin(),
+            InputFrame::Base => Point3::from(input.viewpoint?),
+        };
+        let layout = (width, height, centre);
+        if !self
+            .projection
+            .as_ref()
+            .is_some_and(|p| p.fits_layout(width, height, &centre))
+        {
+            if self.unfit_layout == Some(layout) {
+                return None;
+            }
+            self.projection = RayProjection::fit(input.points, width, height, centre);
+            self.unfit_layout = self.projection.is_none().then_some(layout);
+        }
+        let projection = self.projection.as_ref()?;
+        let window = projection.window(bounds, |c| working_to_input * c)?;
+        if !projection.agrees(input.points, &window) {
+            self.projection = None;
+            return None;
+        }
+        Some(window)
+    }
+
+    /// Camera-frame input: the pixels of `window` into the working frame, in `self.work`
+    /// (frame-sized; pixels outside the window are not written and not read).
+    fn transform_to_working(
+        &mut self,
+        input: &FrameInput<'_>,
+        working_to_input: &Isometry3<f32>,
+        window: &PixelWindow,
+    ) {
+        if input.frame == InputFrame::Base {
+            return;
+        }
+        let to_working = working_to_input.inverse();
+        if self.work.len() != input.points.len() {
+            self.work.clear();
+            self.work.resize(input.points.len(), PointXYZRGB::INVALID);
+        }
+        for row in window.rows(input.width as usize) {
+            for (w, p) in self.work[row.clone()].iter_mut().zip(&input.points[row]) {
+                *w = if p.is_finite() {
+                    let q = to_working * Point3::new(p.x, p.y, p.z);
+                    PointXYZRGB::new(q.x, q.y, q.z, p.rgb)
+                } else {
+                    *p
+                };
+            }
+        }
     }
 
     /// Removes the table (the largest near-horizontal plane, and everything below it) and
     /// large other planes; returns the table.
-    fn remove_planes(&mut self, cfg: &PerceptionConfig) -> Option<Plane> {
-        let fit = self.fit_alive(
-            cfg,
-            Some(NormalConstraint::horizontal(cfg.plane.max_tilt_deg)),
-        )?;
-        let table = fit.plane.orient_along(&Vector3::z());
+    fn remove_planes(&mut self, cfg: &PerceptionConfig, prior: Option<Plane>) -> Option<Plane> {
+        let table = match prior.and_then(|last| self.table_near(&last, cfg)) {
+            Some(table) => table,
+            None => self
+                .fit_alive(
+                    cfg,
+                    Some(NormalConstraint::horizontal(cfg.plane.max_tilt_deg)),
+                )?
+                .plane
+                .orient_along(&Vector3::z()),
+        };
         for i in 0..self.grid.len() {
             if self.grid.is_alive(i)
                 && table.signed_distance(&self.grid.position(i)) < cfg.plane.table_margin_m
@@ -520,6 +741,35 @@ impl Perception {
             }
         }
         Some(table)
+    }
+
+    /// While tracking: the last table refitted to the points near it (Tukey weights within
+    /// `plane.distance_m`). A fixed camera's table stays put, and the focus box holds so
+    /// little of it that RANSAC can take an object's top face or a tilted mix for it.
+    /// `None` (RANSAC then) when too few points lie near it or the fit left it: more than 3°
+    /// or 1 cm off.
+    fn table_near(&self, last: &Plane, cfg: &PerceptionConfig) -> Option<Plane> {
+        let c = cfg.plane.distance_m;
+        let mut acc: Option<CovarianceAccumulator> = None;
+        let mut n = 0usize;
+        for i in (0..self.grid.len()).filter(|&i| self.grid.is_alive(i)) {
+            let p = self.grid.position(i);
+            let r = last.signed_distance(&p);
+            if r.abs() <= c {
+                let t = 1.0 - f64::from(r / c).powi(2);
+                acc.get_or_insert_with(|| CovarianceAccumulator::new(&p))
+                    .add_weighted(&p, t * t);
+                n += 1;
+            }
+        }
+        if n < cfg.clusters.min_points.max(30) {
+            return None;
+        }
+        let fit = acc?.fit_plane()?;
+        let table = fit.plane.orient_along(&Vector3::z());
+        let kept = table.normal.dot(&last.normal) >= 3f32.to_radians().cos()
+            && last.signed_distance(&fit.centroid).abs() <= 0.01;
+        kept.then_some(table)
     }
 
     fn fit_alive(
@@ -561,14 +811,19 @@ impl Perception {
         let (w, h) = (input.width as usize, input.height as usize);
         // The image rectangle holding the crop: the organized filters then run on a few
         // thousand pixels instead of the whole 640×480 frame.
+        // Only the pixels this frame read (the focus window while tracking).
         let (mut u0, mut v0, mut u1, mut v1) = (usize::MAX, usize::MAX, 0, 0);
-        for (i, p) in source.iter().enumerate() {
-            if keep(p) {
-                let (u, v) = (i % w, i / w);
-                u0 = u0.min(u);
-                u1 = u1.max(u);
-                v0 = v0.min(v);
-                v1 = v1.max(v);
+        for row in self.window.rows(w) {
+            let first = row.start;
+            for (j, p) in source[row].iter().enumerate() {
+                if keep(p) {
+                    let i = first + j;
+                    let (u, v) = (i % w, i / w);
+                    u0 = u0.min(u);
+                    u1 = u1.max(u);
+                    v0 = v0.min(v);
+                    v1 = v1.max(v);
+                }
             }
         }
         if u0 > u1 {
@@ -618,5 +873,32 @@ impl Perception {
                 .iter()
                 .map(|&j| self.grid.points()[j as usize]),
         );
+    }
+}
+
+/// How far below the last table the focus box reaches (m): the table is found again in it.
+const TABLE_BELOW_M: f32 = 0.05;
+
+/// `b` narrowed to the tracked neighbourhood `focus` (fig. 1.9), except downwards, where it
+/// reaches to just below the last frame's table (`table_z`, under the focus), so the table
+/// is found again even under an object held up high. `b` itself when not tracking or when
+/// the two do not overlap.
+fn focus_box(b: Aabb, focus: Option<Aabb>, table_z: Option<f32>) -> Aabb {
+    let Some(focus) = focus else {
+        return b;
+    };
+    let mut f = b;
+    for k in 0..2 {
+        f.min[k] = f.min[k].max(focus.min[k]);
+        f.max[k] = f.max[k].min(focus.max[k]);
+    }
+    f.max[2] = f.max[2].min(focus.max[2]);
+    if let Some(z) = table_z {
+        f.min[2] = f.min[2].max(z - TABLE_BELOW_M);
+    }
+    if (0..3).any(|k| f.min[k] >= f.max[k]) {
+        b
+    } else {
+        f
     }
 }

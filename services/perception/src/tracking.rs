@@ -29,6 +29,15 @@ pub struct TrackerParams {
     /// Half-size (m) of the box around the tracked centroid that preprocessing keeps while
     /// locked (fig. 1.9). Default 0.25.
     pub focus_half_size_m: f32,
+    /// Once the tracked object was seen whole, the box shrinks to the object's own box
+    /// grown by `max_jump_m` and this margin (m) (and the table below it), within the
+    /// neighbourhood above; a miss, or an object reaching the box's side, widens it again.
+    /// Default 0.03.
+    pub focus_margin_m: f32,
+    /// While locked, read only the pixels of an organized frame that can see the focus box
+    /// (`focus_window`): what is found is the same, the rest of the frame is not read.
+    /// Default true.
+    pub focus_window: bool,
 }
 
 impl Default for TrackerParams {
@@ -38,6 +47,8 @@ impl Default for TrackerParams {
             max_misses: 10,
             min_lock_points: 30,
             focus_half_size_m: 0.25,
+            focus_margin_m: 0.03,
+            focus_window: true,
         }
     }
 }

@@ -12,6 +12,8 @@
 use nalgebra::Point3;
 use shared_types::PointXYZRGB;
 
+use crate::focus_window::PixelWindow;
+
 /// No downsampled point (raw point outside the box, or invalid).
 pub const NONE: u32 = u32::MAX;
 
@@ -51,8 +53,11 @@ pub struct VoxelGrid {
     points: Vec<PointXYZRGB>,
     cell_of: Vec<u32>,
     alive: Vec<bool>,
-    /// Per raw point: its downsampled point, or [`NONE`].
+    /// Per raw point of the window read: its downsampled point, or [`NONE`].
     raw_to_voxel: Vec<u32>,
+    /// The pixels the last build read, and the width of their frame.
+    window: PixelWindow,
+    frame_width: usize,
 }
 
 /// Why a grid cannot be made.
@@ -98,6 +103,32 @@ impl VoxelGrid {
         leaf_m: f32,
         keep: impl Fn(usize, &PointXYZRGB) -> bool,
     ) -> Result<(), GridError> {
+        self.build_window(
+            raw,
+            raw.len(),
+            PixelWindow::full(raw.len(), 1),
+            bounds,
+            leaf_m,
+            keep,
+        )
+    }
+
+    /// [`Self::build`] reading only the pixels of `window` of a frame `frame_width` wide
+    /// (row-major); `keep` and [`Self::voxel_of_raw`] still take the frame's indices.
+    pub fn build_window(
+        &mut self,
+        raw: &[PointXYZRGB],
+        frame_width: usize,
+        window: PixelWindow,
+        bounds: Aabb,
+        leaf_m: f32,
+        keep: impl Fn(usize, &PointXYZRGB) -> bool,
+    ) -> Result<(), GridError> {
+        assert!(
+            window.u1 <= frame_width && window.v1 * frame_width <= raw.len(),
+            "window {window:?} outside a frame of {} points, {frame_width} wide",
+            raw.len()
+        );
         let dims = cells_needed(&bounds, leaf_m)?;
         let n_cells = dims[0] * dims[1] * dims[2];
         if self.cells.len() != n_cells || self.dims != dims {
@@ -119,37 +150,46 @@ impl VoxelGrid {
         self.counts.clear();
         self.cell_of.clear();
         self.raw_to_voxel.clear();
-        self.raw_to_voxel.resize(raw.len(), NONE);
+        self.raw_to_voxel.resize(window.area(), NONE);
+        self.window = window;
+        self.frame_width = frame_width;
         let gen_now = self.generation;
-        for (i, p) in raw.iter().enumerate() {
-            if !p.is_finite() || !keep(i, p) {
-                continue;
+        let mut slot_of_raw = 0usize;
+        for row in window.rows(frame_width) {
+            let first = row.start;
+            for (j, p) in raw[row].iter().enumerate() {
+                let here = slot_of_raw;
+                slot_of_raw += 1;
+                let i = first + j;
+                if !p.is_finite() || !keep(i, p) {
+                    continue;
+                }
+                let Some(cell) = self.cell_index(&[p.x, p.y, p.z]) else {
+                    continue;
+                };
+                let slot = &mut self.cells[cell];
+                let v = if slot.0 == gen_now {
+                    slot.1
+                } else {
+                    let v = self.counts.len() as u32;
+                    *slot = (gen_now, v);
+                    self.sums.push([0.0; 3]);
+                    self.rgb_sums.push([0; 3]);
+                    self.counts.push(0);
+                    self.cell_of.push(cell as u32);
+                    v
+                };
+                let k = v as usize;
+                self.sums[k][0] += f64::from(p.x);
+                self.sums[k][1] += f64::from(p.y);
+                self.sums[k][2] += f64::from(p.z);
+                let (r, g, b) = p.rgb_bytes();
+                self.rgb_sums[k][0] += u32::from(r);
+                self.rgb_sums[k][1] += u32::from(g);
+                self.rgb_sums[k][2] += u32::from(b);
+                self.counts[k] += 1;
+                self.raw_to_voxel[here] = v;
             }
-            let Some(cell) = self.cell_index(&[p.x, p.y, p.z]) else {
-                continue;
-            };
-            let slot = &mut self.cells[cell];
-            let v = if slot.0 == gen_now {
-                slot.1
-            } else {
-                let v = self.counts.len() as u32;
-                *slot = (gen_now, v);
-                self.sums.push([0.0; 3]);
-                self.rgb_sums.push([0; 3]);
-                self.counts.push(0);
-                self.cell_of.push(cell as u32);
-                v
-            };
-            let k = v as usize;
-            self.sums[k][0] += f64::from(p.x);
-            self.sums[k][1] += f64::from(p.y);
-            self.sums[k][2] += f64::from(p.z);
-            let (r, g, b) = p.rgb_bytes();
-            self.rgb_sums[k][0] += u32::from(r);
-            self.rgb_sums[k][1] += u32::from(g);
-            self.rgb_sums[k][2] += u32::from(b);
-            self.counts[k] += 1;
-            self.raw_to_voxel[i] = v;
         }
         self.points.clear();
         self.points
@@ -244,8 +284,13 @@ impl VoxelGrid {
 
     /// The downsampled point raw point `raw` went into, if any.
     pub fn voxel_of_raw(&self, raw: usize) -> Option<usize> {
+        let w = &self.window;
+        let (u, v) = (raw % self.frame_width.max(1), raw / self.frame_width.max(1));
+        if !w.contains(u, v) {
+            return None;
+        }
         self.raw_to_voxel
-            .get(raw)
+            .get((v - w.v0) * w.width() + (u - w.u0))
             .copied()
             .filter(|v| *v != NONE)
             .map(|v| v as usize)
