@@ -217,9 +217,19 @@ pub struct ImprovedParams {
     /// Largest angle between a contact's outline normal and the closing axis (deg), a margin
     /// inside the friction cone (26.6° for μ = 0.5). Default 15.
     pub max_contact_angle_deg: f32,
-    /// Depth of the finger tips below the object's top as a fraction of the jaw length,
-    /// bounded by the table clearance. Default 0.75.
-    pub depth_fraction: f32,
+    /// Depths of the finger tips below the object's top as fractions of the jaw length,
+    /// each bounded by the table clearance. The deepest is searched first; the others
+    /// (with every other closing direction) only when its best grasp leaves less than 3 mm
+    /// a side or leans, and their candidates are ranked with its own. Default [0.75, 0.5,
+    /// 0.3]: a cap on a shoulder, a can that barely fits or a box's lid are held above
+    /// where the object widens (`grasp-eval`, 50 poses × 11 objects, seeds 1 and 2: 0.75
+    /// alone 72.2 / 74.4 %, the three levels 80.4 / 81.8 %; `bench grasp` side by side:
+    /// p50 5.7 → 7.6 ms).
+    pub depth_fractions: Vec<f32>,
+    /// Rank penalty per metre the tips stay above the deepest level (m/m): deeper grasps
+    /// hold more of the object. Default 0.5 (0, 0.5, 1 and 2 swept: 0.5 was best on both
+    /// seeds, by 1–2 points).
+    pub shallow_penalty: f32,
     /// Largest distance of the grasp line from the footprint's centroid (m). Default 0.04:
     /// 40 N jaws with μ = 0.5 hold about 0.3 N·m against turning, a 0.8 kg object's weight at
     /// 4 cm.
@@ -242,7 +252,8 @@ impl Default for ImprovedParams {
             clearance_m: 0.01,
             min_clearance_m: 0.002,
             max_contact_angle_deg: 15.0,
-            depth_fraction: 0.75,
+            depth_fractions: vec![0.75, 0.5, 0.3],
+            shallow_penalty: 0.5,
             max_lever_arm_m: 0.04,
             angle_weight_m_per_rad: 0.02,
             thesis_fallback: true,
@@ -318,7 +329,17 @@ impl Validate for GraspConfig {
                 );
             }
             v.in_range("max_contact_angle_deg", i.max_contact_angle_deg, 0.0, 89.0);
-            v.in_range("depth_fraction", i.depth_fraction, 0.0, 1.0);
+            if i.depth_fractions.is_empty() {
+                v.problem(
+                    "depth_fractions",
+                    &i.depth_fractions,
+                    "needs at least one depth",
+                );
+            }
+            for f in &i.depth_fractions {
+                v.in_range("depth_fractions", *f, 0.05, 1.0);
+            }
+            v.in_range("shallow_penalty", i.shallow_penalty, 0.0, 100.0);
             v.in_range("max_lever_arm_m", i.max_lever_arm_m, 0.0, 1.0);
             v.in_range(
                 "angle_weight_m_per_rad",

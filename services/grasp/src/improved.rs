@@ -10,7 +10,8 @@
 //! continue the outline of the top straight down ("inverted watershed"), applies to every
 //! view, so this generator uses it everywhere:
 //!
-//! 1. The jaws reach `depth_fraction` of their length below the top (above the table).
+//! 1. The jaws reach `depth_fractions` of their length below the top (above the table):
+//!    every level is searched, and their candidates are ranked together.
 //! 2. Every point above that height, seen from above, is the footprint the jaws must clear.
 //! 3. For closing directions every `180°/directions` and grasp lines across the object every
 //!    `line_step_m`, the footprint's extent within the jaw's width along the line gives the
@@ -78,116 +79,215 @@ pub fn footprint_search(
     gripper: &GripperGeometry,
     params: &ImprovedParams,
 ) -> FootprintSearch {
-    let depth = params.depth_fraction * gripper.finger_length_m;
-    let tip_z = (z_max - depth).max(table_z_m + table_clearance_m + 0.001);
-    let above: Vec<&Point3<f32>> = points.iter().filter(|p| p.z >= tip_z).collect();
-    // Points well below the jaw tips: seen down inside a cup, they show a gap of the outline is
-    // open space rather than missing data.
-    let deep: Vec<Vector2<f32>> = points
+    let floor_z = table_z_m + table_clearance_m + 0.001;
+    let tip_of = |f: f32| (z_max - f * gripper.finger_length_m).max(floor_z);
+    let deepest = params
+        .depth_fractions
         .iter()
-        .filter(|p| p.z < tip_z - DEEP_BELOW_TIPS_M)
-        .map(|p| Vector2::new(p.x, p.y))
-        .collect();
-    let footprint: Vec<Vector2<f32>> = above.iter().map(|p| Vector2::new(p.x, p.y)).collect();
+        .map(|&f| tip_of(f))
+        .fold(f32::INFINITY, f32::min);
     let mut search = FootprintSearch {
         candidates: Vec::new(),
-        tip_z_m: tip_z,
+        tip_z_m: deepest,
     };
-    if footprint.len() < MIN_STRIP_POINTS {
+    // One level per tip height (levels the table clearance made one are searched once): its
+    // footprint's centroid and outline.
+    let mut levels: Vec<Level> = Vec::with_capacity(params.depth_fractions.len());
+    for &f in &params.depth_fractions {
+        let tip_z = tip_of(f);
+        if levels.iter().any(|l| (l.tip_z - tip_z).abs() < 1e-4) {
+            continue;
+        }
+        let footprint: Vec<Vector2<f32>> = points
+            .iter()
+            .filter(|p| p.z >= tip_z)
+            .map(|p| Vector2::new(p.x, p.y))
+            .collect();
+        if footprint.len() < MIN_STRIP_POINTS {
+            continue;
+        }
+        levels.push(Level {
+            tip_z,
+            penalty: params.shallow_penalty * (tip_z - deepest),
+            centroid: cell_centroid(&footprint, params.footprint_cell_m),
+            outline: Outline::new(&footprint),
+        });
+    }
+    // Deepest first. A shallower level is searched only while the best candidate so far is
+    // wanting: none, less than a comfortable clearance a side (an object that barely fits,
+    // where higher up it may be narrower), or contacts past half the angle limit (a wall
+    // that leans). A grasp the deepest level holds well costs one level.
+    levels.sort_by(|a, b| a.tip_z.total_cmp(&b.tip_z));
+    if levels.is_empty() {
         return search;
     }
-    let centroid = cell_centroid(&footprint, params.footprint_cell_m);
-    let mut outline = Outline::new(&footprint);
+    let max_angle = params.max_contact_angle_deg.to_radians();
+    search_levels(
+        points,
+        &mut levels[..1],
+        params.directions,
+        gripper,
+        params,
+        &mut search.candidates,
+    );
+    let best = search
+        .candidates
+        .iter()
+        .min_by(|a, b| a.rank.total_cmp(&b.rank));
+    let good = best.is_some_and(|c| {
+        c.grasp.opening_m() - c.width_m >= 2.0 * COMFORTABLE_CLEARANCE_M
+            && c.contact_angles_rad.iter().all(|a| *a <= 0.5 * max_angle)
+    });
+    if !good && levels.len() > 1 {
+        // Every other closing direction: the narrower top these levels are for is found
+        // as well, at half the cost.
+        search_levels(
+            points,
+            &mut levels[1..],
+            params.directions.div_ceil(2),
+            gripper,
+            params,
+            &mut search.candidates,
+        );
+    }
+    search.candidates.sort_by(|a, b| a.rank.total_cmp(&b.rank));
+    search
+}
+
+/// The candidates of `levels` (their ranks raised by each level's penalty), appended to
+/// `candidates`.
+fn search_levels(
+    points: &[Point3<f32>],
+    levels: &mut [Level],
+    directions: usize,
+    gripper: &GripperGeometry,
+    params: &ImprovedParams,
+    candidates: &mut Vec<FootprintGrasp>,
+) {
     let max_angle = params.max_contact_angle_deg.to_radians();
     let half_jaw = 0.5 * gripper.finger_width_m;
     // A jaw fits into a gap of the outline that holds its thickness and a clearance each side.
     let gap_min = gripper.finger_thickness_m + 2.0 * params.min_clearance_m;
-    let mut proj: Vec<(f32, f32, f32)> = Vec::with_capacity(footprint.len());
-    let mut strip: Vec<(f32, f32, f32)> = Vec::new();
+    // Every point as (b across, a along the closing axis, z), ordered by b once per
+    // direction for all levels: a level's footprint is its points above the tips, its
+    // floor those well below them.
+    let mut proj: Vec<(f32, f32, f32)> = Vec::with_capacity(points.len());
     let mut scratch: Vec<(f32, f32, f32)> = Vec::new();
-    let mut deep_proj: Vec<(f32, f32)> = Vec::with_capacity(deep.len());
-    let mut deep_scratch: Vec<(f32, f32)> = Vec::new();
+    let mut strip: Vec<(f32, f32, f32)> = Vec::new();
     let mut floor: Vec<(f32, f32)> = Vec::new();
-    let jaw_mid_z = tip_z + 0.5 * gripper.finger_length_m;
-    for d in 0..params.directions {
-        let theta = PI * d as f32 / params.directions as f32;
+    let mut by_line: Vec<Vec<(f32, f32, f32)>> = Vec::new();
+    for d in 0..directions {
+        let theta = PI * d as f32 / directions as f32;
         let u = Vector2::new(theta.cos(), theta.sin());
         let w = Vector2::new(-u.y, u.x);
-        let c_a = centroid.dot(&u);
-        let c_b = centroid.dot(&w);
         proj.clear();
-        proj.extend(
-            above
-                .iter()
-                .zip(&footprint)
-                .map(|(p, f)| (f.dot(&w), f.dot(&u), p.z)),
-        );
-        sort_by_key_binned(&mut proj, &mut scratch, |q| q.0);
-        deep_proj.clear();
-        deep_proj.extend(deep.iter().map(|p| (p.dot(&w), p.dot(&u))));
-        sort_by_key_binned(&mut deep_proj, &mut deep_scratch, |q| q.0);
-        let (b_lo, b_hi) = (proj[0].0, proj[proj.len() - 1].0);
+        proj.extend(points.iter().map(|p| {
+            let f = Vector2::new(p.x, p.y);
+            (f.dot(&w), f.dot(&u), p.z)
+        }));
+        // Lines every `line_step_m` across the deepest level's footprint (it holds every
+        // shallower one).
+        let deepest_tip = levels.iter().map(|l| l.tip_z).fold(f32::INFINITY, f32::min);
+        let (b_lo, b_hi) = proj
+            .iter()
+            .filter(|q| q.2 >= deepest_tip)
+            .fold((f32::INFINITY, f32::NEG_INFINITY), |(lo, hi), q| {
+                (lo.min(q.0), hi.max(q.0))
+            });
+        if b_lo > b_hi {
+            continue;
+        }
         let lines = ((b_hi - b_lo) / params.line_step_m).floor() as i32;
         let first = b_lo + 0.5 * ((b_hi - b_lo) - lines as f32 * params.line_step_m);
-        for k in 0..=lines {
-            let b0 = first + k as f32 * params.line_step_m;
-            let start = proj.partition_point(|q| q.0 < b0 - half_jaw);
-            let end = proj.partition_point(|q| q.0 <= b0 + half_jaw);
-            if end - start < MIN_STRIP_POINTS {
-                continue;
+        // Every point, in order along the closing axis, into the lines whose jaw width holds
+        // it: each line's points come out sorted by a without sorting them again.
+        sort_by_key_binned(&mut proj, &mut scratch, |q| q.1);
+        by_line.resize_with(lines as usize + 1, Vec::new);
+        by_line.iter_mut().for_each(Vec::clear);
+        for &(b, a, z) in &proj {
+            let k0 = ((b - half_jaw - first) / params.line_step_m)
+                .ceil()
+                .max(0.0) as i32;
+            let k1 = (((b + half_jaw - first) / params.line_step_m).floor() as i32).min(lines);
+            for k in k0..=k1 {
+                by_line[k as usize].push((a, b, z));
             }
-            // The strip along the closing axis: (a, b), sorted by a.
-            strip.clear();
-            strip.extend(proj[start..end].iter().map(|&(b, a, z)| (a, b, z)));
-            sort_by_key_binned(&mut strip, &mut scratch, |q| q.0);
-            let (ds, de) = (
-                deep_proj.partition_point(|q| q.0 < b0 - half_jaw),
-                deep_proj.partition_point(|q| q.0 <= b0 + half_jaw),
-            );
-            floor.clear();
-            floor.extend(deep_proj[ds..de].iter().map(|&(b, a)| (a, b)));
-            sort_by_key_binned(&mut floor, &mut deep_scratch, |q| q.0);
-            for seg in segments(&strip, gap_min, &floor) {
-                let Some(c) = segment_candidate(
-                    &mut outline,
-                    &strip,
-                    seg,
-                    (u, w, jaw_mid_z),
-                    gripper,
-                    params,
-                    max_angle,
-                ) else {
-                    continue;
-                };
-                let mid_a = 0.5 * (c.lo + c.hi);
-                let centre = u * mid_a + w * b0;
-                let half_open = 0.5 * c.opening;
-                let tip1 = centre + u * half_open;
-                let tip2 = centre - u * half_open;
-                let lever = (b0 - c_b).abs();
-                if lever > params.max_lever_arm_m {
+        }
+        for (k, window) in by_line.iter().enumerate().take(lines as usize + 1) {
+            let b0 = first + k as f32 * params.line_step_m;
+            for level in levels.iter_mut() {
+                let tip_z = level.tip_z;
+                let deep_z = tip_z - DEEP_BELOW_TIPS_M;
+                let jaw_mid_z = tip_z + 0.5 * gripper.finger_length_m;
+                // The strip above the tips and the floor well below them, both by a.
+                strip.clear();
+                floor.clear();
+                for &(a, b, z) in window {
+                    if z >= tip_z {
+                        strip.push((a, b, z));
+                    } else if z < deep_z {
+                        floor.push((a, b));
+                    }
+                }
+                if strip.len() < MIN_STRIP_POINTS {
                     continue;
                 }
-                let along = (mid_a - c_a).abs();
-                search.candidates.push(FootprintGrasp {
-                    grasp: GraspPoints {
-                        tip1: Point3::new(tip1.x, tip1.y, tip_z),
-                        tcp: Point3::new(centre.x, centre.y, tip_z),
-                        tip2: Point3::new(tip2.x, tip2.y, tip_z),
-                    },
-                    width_m: c.hi - c.lo,
-                    contact_angles_rad: c.angles,
-                    lever_arm_m: lever,
-                    centre_offset_m: (centre - centroid).norm(),
-                    rank: lever
-                        + 0.25 * along
-                        + params.angle_weight_m_per_rad * (c.angles[0] + c.angles[1]),
-                });
+                let c_a = level.centroid.dot(&u);
+                let c_b = level.centroid.dot(&w);
+                for seg in segments(&strip, gap_min, &floor) {
+                    let Some(c) = segment_candidate(
+                        &mut level.outline,
+                        &strip,
+                        seg,
+                        (u, w, jaw_mid_z),
+                        gripper,
+                        params,
+                        max_angle,
+                    ) else {
+                        continue;
+                    };
+                    let mid_a = 0.5 * (c.lo + c.hi);
+                    let centre = u * mid_a + w * b0;
+                    let half_open = 0.5 * c.opening;
+                    let tip1 = centre + u * half_open;
+                    let tip2 = centre - u * half_open;
+                    let lever = (b0 - c_b).abs();
+                    if lever > params.max_lever_arm_m {
+                        continue;
+                    }
+                    let along = (mid_a - c_a).abs();
+                    candidates.push(FootprintGrasp {
+                        grasp: GraspPoints {
+                            tip1: Point3::new(tip1.x, tip1.y, tip_z),
+                            tcp: Point3::new(centre.x, centre.y, tip_z),
+                            tip2: Point3::new(tip2.x, tip2.y, tip_z),
+                        },
+                        width_m: c.hi - c.lo,
+                        contact_angles_rad: c.angles,
+                        lever_arm_m: lever,
+                        centre_offset_m: (centre - level.centroid).norm(),
+                        rank: lever
+                            + 0.25 * along
+                            + params.angle_weight_m_per_rad * (c.angles[0] + c.angles[1])
+                            + level.penalty,
+                    });
+                }
             }
         }
     }
-    search.candidates.sort_by(|a, b| a.rank.total_cmp(&b.rank));
-    search
+}
+
+/// Clearance a side (m) that makes the deepest level's best grasp good enough not to search
+/// shallower ones: the Kinect's edges read 1–3 mm wide.
+const COMFORTABLE_CLEARANCE_M: f32 = 0.003;
+
+/// One tip height of the search.
+struct Level {
+    tip_z: f32,
+    /// Rank penalty of its candidates (m).
+    penalty: f32,
+    centroid: Vector2<f32>,
+    outline: Outline,
 }
 
 /// Orders `v` by `key` (finite, metres) to within [`SORT_SORT_BIN_M`]: a counting sort into bins,
@@ -348,6 +448,20 @@ fn wall_tilt(seg: &[(f32, f32, f32)], end_a: f32, mid_z: f32, hi: bool) -> f32 {
         band.0 = band.0.max(out(p));
         band.1 += p.2;
         band.2 += 1;
+    }
+    if low.2 >= 3 && high.2 < 3 {
+        // Nothing high near the end, but the object is seen higher up further in: it widens
+        // downwards by more than the band (a cap on a shoulder), so the jaw meets the slope
+        // with its lower half. Its upper half's reach is that of the highest points.
+        let mut inner = (f32::NEG_INFINITY, 0.0f32, 0usize);
+        for p in seg.iter().filter(|p| p.2 >= mid_z) {
+            inner.0 = inner.0.max(out(p));
+            inner.1 += p.2;
+            inner.2 += 1;
+        }
+        if inner.2 >= 3 {
+            high = inner;
+        }
     }
     if low.2 < 3 || high.2 < 3 {
         return 0.0;
@@ -554,6 +668,79 @@ mod tests {
         );
         assert!((best.width_m - 0.05).abs() < 0.003);
         assert!((best.grasp.tcp.z - (0.6 - 0.0225)).abs() < 1e-5);
+    }
+
+    /// A bottle's top as the camera sees it from above and in front: a cap (radius 11 mm,
+    /// 15 mm tall, its top and front) on a shoulder widening to 28 mm over 20 mm (all of it
+    /// faces up), on a body (its front).
+    fn capped_bottle(top: f32) -> Vec<Point3<f32>> {
+        let (r_cap, h_cap, r_body, h_shoulder) = (0.011f32, 0.015f32, 0.028f32, 0.02f32);
+        let mut pts = Vec::new();
+        let ring = |pts: &mut Vec<Point3<f32>>, r: f32, z: f32, front_only: bool| {
+            let n = ((std::f32::consts::TAU * r) / 0.0015).ceil() as usize;
+            for k in 0..n {
+                let a = std::f32::consts::TAU * k as f32 / n as f32;
+                if front_only && a.cos() > 0.2 {
+                    continue;
+                }
+                pts.push(Point3::new(0.7 + r * a.cos(), r * a.sin(), z));
+            }
+        };
+        let mut r = 0.0;
+        while r <= r_cap {
+            ring(&mut pts, r.max(0.0005), top, false);
+            r += 0.0015;
+        }
+        let mut z = top;
+        while z >= top - h_cap {
+            ring(&mut pts, r_cap, z, true);
+            z -= 0.0015;
+        }
+        let mut t = 0.0;
+        while t <= 1.0 {
+            let z = top - h_cap - t * h_shoulder;
+            ring(&mut pts, r_cap + t * (r_body - r_cap), z, false);
+            t += 0.05;
+        }
+        let mut z = top - h_cap - h_shoulder;
+        while z >= 0.5 {
+            ring(&mut pts, r_body, z, true);
+            z -= 0.002;
+        }
+        pts
+    }
+
+    #[test]
+    fn a_cap_on_a_shoulder_is_grasped_by_the_cap_at_a_shallower_level() {
+        let pts = capped_bottle(0.69);
+        let gripper = GripperGeometry::default();
+        let only_deep = ImprovedParams {
+            depth_fractions: vec![0.75],
+            ..ImprovedParams::default()
+        };
+        // 22.5 mm down the jaws reach the shoulder: its slope is seen (the upper half of the
+        // jaw meets only the cap further in), so no line there holds.
+        let deep = footprint_search(&pts, 0.69, 0.5, 0.005, &gripper, &only_deep);
+        assert!(
+            deep.candidates.iter().all(|c| c.width_m < 0.025),
+            "a grasp across the shoulder: {:?}",
+            deep.candidates.iter().find(|c| c.width_m >= 0.025)
+        );
+        let levels = ImprovedParams {
+            depth_fractions: vec![0.75, 0.5, 0.3],
+            ..ImprovedParams::default()
+        };
+        let s = footprint_search(&pts, 0.69, 0.5, 0.005, &gripper, &levels);
+        let best = s.candidates.first().expect("a grasp on the cap");
+        assert!((best.width_m - 0.022).abs() < 0.003, "{best:?}");
+        assert!(
+            best.grasp.tcp.z >= 0.69 - 0.015 - 1e-4,
+            "the tips stay on the cap: {best:?}"
+        );
+        assert!(
+            (best.grasp.tcp.xy() - nalgebra::Point2::new(0.7, 0.0)).norm() < 0.004,
+            "{best:?}"
+        );
     }
 
     #[test]
