@@ -379,23 +379,15 @@ impl Perception {
                 .unwrap_or(full),
             _ => full,
         };
-        self.transform_to_working(input, &working_to_input, &window);
+        self.downsample_over(input, &working_to_input, window, bounds)?;
+        let mut window = window;
+        // A point of the box on the window's border: the window was too small (a map that
+        // no longer fits); the whole frame, and a new map on the next tracked frame.
         let source: &[PointXYZRGB] = if input.frame == InputFrame::Base {
             input.points
         } else {
             &self.work
         };
-        self.grid.build_window(
-            source,
-            width,
-            window,
-            bounds,
-            cfg.voxel_grid.leaf_m,
-            |_, _| true,
-        )?;
-        let mut window = window;
-        // A point of the box on the window's border: the window was too small (a map that
-        // no longer fits); the whole frame, and a new map on the next tracked frame.
         if window != full
             && window.inner_border(width, height).any(|i| {
                 let p = &source[i];
@@ -404,20 +396,7 @@ impl Perception {
         {
             self.projection = None;
             window = full;
-            self.transform_to_working(input, &working_to_input, &window);
-            let source: &[PointXYZRGB] = if input.frame == InputFrame::Base {
-                input.points
-            } else {
-                &self.work
-            };
-            self.grid.build_window(
-                source,
-                width,
-                window,
-                bounds,
-                cfg.voxel_grid.leaf_m,
-                |_, _| true,
-            )?;
+            self.downsample_over(input, &working_to_input, window, bounds)?;
         }
         self.window = window;
         self.bounds = bounds;
@@ -677,6 +656,31 @@ impl Perception {
             return None;
         }
         Some(window)
+    }
+
+    /// The pixels of `window` in the working frame, binned into the grid over `bounds`.
+    fn downsample_over(
+        &mut self,
+        input: &FrameInput<'_>,
+        working_to_input: &Isometry3<f32>,
+        window: PixelWindow,
+        bounds: Aabb,
+    ) -> Result<(), PerceptionError> {
+        self.transform_to_working(input, working_to_input, &window);
+        let source: &[PointXYZRGB] = if input.frame == InputFrame::Base {
+            input.points
+        } else {
+            &self.work
+        };
+        self.grid.build_window(
+            source,
+            input.width as usize,
+            window,
+            bounds,
+            self.config.voxel_grid.leaf_m,
+            |_, _| true,
+        )?;
+        Ok(())
     }
 
     /// Camera-frame input: the pixels of `window` into the working frame, in `self.work`

@@ -3,28 +3,16 @@
 //! fewer pixels read; a camera that moved or a cloud that is not an image falls back to the
 //! whole frame.
 
-use std::path::Path;
-
 use nalgebra::{Isometry3, Translation3, UnitQuaternion, Vector3};
 use perception::config::PerceptionConfig;
 use perception::pipeline::{FrameInput, FrameResult, InputFrame, Perception};
 use shared_types::PointXYZRGB;
 use sim::render::{KinectSim, SimFrame};
-use sim::scene::{Scene, load_scene};
 use sim::truth::{render_scene, scene_poses};
 
 mod common;
 
-use common::base_frame;
-
-fn scene(name: &str) -> Scene {
-    load_scene(
-        &Path::new(env!("CARGO_MANIFEST_DIR"))
-            .join("../../config/scenes")
-            .join(name),
-    )
-    .unwrap()
-}
+use common::{base_frame, scene};
 
 fn chains() -> (Perception, Perception) {
     let windowed = PerceptionConfig::default();

@@ -1,29 +1,17 @@
 //! The chain on simulated scenes whose answer is known, the tracker over moving frames, and
 //! frames that hold nothing usable.
 
-use std::path::Path;
-
 use nalgebra::{Isometry3, Translation3};
 use perception::config::PerceptionConfig;
 use perception::pipeline::{FrameInput, InputFrame, Perception, PerceptionError};
 use shared_types::PointXYZRGB;
 use shared_types::msg::tracked::TrackStatus;
 use sim::render::KinectSim;
-use sim::scene::{Scene, load_scene};
 use sim::truth::{render_scene, scene_poses};
 
 mod common;
 
-use common::base_frame;
-
-fn scene(name: &str) -> Scene {
-    load_scene(
-        &Path::new(env!("CARGO_MANIFEST_DIR"))
-            .join("../../config/scenes")
-            .join(name),
-    )
-    .unwrap()
-}
+use common::{base_frame, scene};
 
 #[test]
 fn every_simulated_object_is_its_own_cluster() {

@@ -1,9 +1,22 @@
 //! Inputs and scoring shared by the simulated-scene tests.
 
 use std::collections::HashMap;
+use std::path::Path;
 
 use perception::pipeline::{FrameInput, InputFrame};
 use sim::render::SimFrame;
+use sim::scene::{Scene, load_scene};
+
+/// A scene of `config/scenes`.
+#[allow(dead_code)]
+pub fn scene(name: &str) -> Scene {
+    load_scene(
+        &Path::new(env!("CARGO_MANIFEST_DIR"))
+            .join("../../config/scenes")
+            .join(name),
+    )
+    .unwrap()
+}
 
 /// A simulated frame as capture publishes it: base frame, the camera as viewpoint.
 #[allow(dead_code)] // not every test binary that shares this module uses it
