@@ -57,7 +57,7 @@ pub struct FootprintGrasp {
 #[derive(Debug, Clone, PartialEq, Default)]
 pub struct FootprintSearch {
     pub candidates: Vec<FootprintGrasp>,
-    /// Height of the jaw tips (m).
+    /// Height of the deepest level's jaw tips (m); each candidate's tips carry their own.
     pub tip_z_m: f32,
 }
 

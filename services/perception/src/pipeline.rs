@@ -241,6 +241,11 @@ impl Perception {
         result: &mut FrameResult,
     ) -> Result<(), PerceptionError> {
         let focus = self.focus();
+        if focus.is_none() {
+            // A layout no map fitted (e.g. a first tracked frame mostly invalid) is tried
+            // again with the next lock, not given up for the process's life.
+            self.unfit_layout = None;
+        }
         self.run(input, focus, result)?;
         let t = Instant::now();
         // Reused between frames: the tracker's view of the clusters.
