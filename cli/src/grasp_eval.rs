@@ -418,6 +418,8 @@ pub struct BenchReport {
     pub methods: Vec<MethodTimes>,
     /// Median solve time of "thesis" over "improved".
     pub thesis_over_improved: f64,
+    /// Median number of points of each object's clouds: the solve time grows with it.
+    pub object_points_p50: BTreeMap<String, f64>,
 }
 
 #[derive(Debug, Serialize)]
@@ -431,6 +433,8 @@ pub struct MethodTimes {
     /// Largest per-cloud median over the objects, and which object it was.
     pub worst_object_ms_p50: f64,
     pub worst_object: String,
+    /// Median of the per-cloud medians, per object.
+    pub object_ms_p50: BTreeMap<String, f64>,
 }
 
 pub fn bench_grasp(
@@ -502,9 +506,13 @@ pub fn bench_grasp(
             let mut v: Vec<f64> = per_cloud.iter().map(|c| c[i + 1]).collect();
             stage_ms_p50.insert(*name, median(&mut v));
         }
-        let (worst_object, worst) = per_object
+        let object_ms_p50: BTreeMap<String, f64> = per_object
             .iter_mut()
             .map(|(n, v)| (n.clone(), median(v)))
+            .collect();
+        let (worst_object, worst) = object_ms_p50
+            .iter()
+            .map(|(n, v)| (n.clone(), *v))
             .max_by(|a, b| a.1.total_cmp(&b.1))
             .unwrap_or_default();
         methods.push(MethodTimes {
@@ -515,14 +523,26 @@ pub fn bench_grasp(
             stage_ms_p50,
             worst_object_ms_p50: worst,
             worst_object,
+            object_ms_p50,
         });
     }
     let ratio = methods[1].total_ms_p50 / methods[0].total_ms_p50.max(1e-9);
+    let mut points: BTreeMap<String, Vec<f64>> = BTreeMap::new();
+    for (name, cloud, _) in &clouds {
+        points
+            .entry(name.clone())
+            .or_default()
+            .push(cloud.len() as f64);
+    }
     Ok(BenchReport {
         clouds: clouds.len(),
         repeat,
         methods,
         thesis_over_improved: ratio,
+        object_points_p50: points
+            .into_iter()
+            .map(|(n, mut v)| (n, median(&mut v)))
+            .collect(),
     })
 }
 
@@ -548,5 +568,23 @@ pub fn render_bench(r: &BenchReport) -> String {
         "  thesis / improved (p50): {:.2}\n",
         r.thesis_over_improved
     ));
+    s.push_str("  per object, p50:   points");
+    for m in &r.methods {
+        s.push_str(&format!(" {:>9}", m.method));
+    }
+    s.push('\n');
+    for (name, points) in &r.object_points_p50 {
+        s.push_str(&format!("    {:<40} {points:>7.0}", short_name(name)));
+        for m in &r.methods {
+            let ms = m.object_ms_p50.get(name).copied().unwrap_or(f64::NAN);
+            s.push_str(&format!(" {ms:>6.2} ms"));
+        }
+        s.push('\n');
+    }
     s
+}
+
+/// The file name of a mesh path, or the name as given (a scene's object).
+fn short_name(name: &str) -> &str {
+    name.rsplit('/').next().unwrap_or(name)
 }

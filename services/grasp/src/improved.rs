@@ -168,52 +168,77 @@ fn search_levels(
     let half_jaw = 0.5 * gripper.finger_width_m;
     // A jaw fits into a gap of the outline that holds its thickness and a clearance each side.
     let gap_min = gripper.finger_thickness_m + 2.0 * params.min_clearance_m;
-    // Every point as (b across, a along the closing axis, z), ordered by b once per
-    // direction for all levels: a level's footprint is its points above the tips, its
-    // floor those well below them.
-    let mut proj: Vec<(f32, f32, f32)> = Vec::with_capacity(points.len());
+    // The strip points (above the deepest tips: every level's footprint) and the floor
+    // points (well below some level's tips: where a gap is seen open), apart. The floor is
+    // only asked "is anything there", so one point per FLOOR_CELL_M cell of the view from
+    // above stands for it, the cell's lowest (in the floor of every level any of the cell's
+    // points is): a wall seen from above is hundreds of points on a few cells, and the
+    // floor was most of the points the search moved.
+    let deepest_tip = levels.iter().map(|l| l.tip_z).fold(f32::INFINITY, f32::min);
+    let highest_tip = levels
+        .iter()
+        .map(|l| l.tip_z)
+        .fold(f32::NEG_INFINITY, f32::max);
+    let strip_points: Vec<Point3<f32>> = points
+        .iter()
+        .filter(|p| p.z >= deepest_tip)
+        .copied()
+        .collect();
+    let floor_points = floor_cells(points, highest_tip - DEEP_BELOW_TIPS_M);
+    // Per direction, (a along the closing axis, b across, z), ordered by a and dealt to
+    // the grasp lines whose jaw width holds them.
+    let mut proj: Vec<(f32, f32, f32)> = Vec::with_capacity(strip_points.len());
     let mut scratch: Vec<(f32, f32, f32)> = Vec::new();
     let mut strip: Vec<(f32, f32, f32)> = Vec::new();
     let mut floor: Vec<(f32, f32)> = Vec::new();
     let mut by_line: Vec<Vec<(f32, f32, f32)>> = Vec::new();
+    let mut floor_by_line: Vec<Vec<(f32, f32, f32)>> = Vec::new();
     for d in 0..directions {
         let theta = PI * d as f32 / directions as f32;
         let u = Vector2::new(theta.cos(), theta.sin());
         let w = Vector2::new(-u.y, u.x);
-        proj.clear();
-        proj.extend(points.iter().map(|p| {
+        let project = |p: &Point3<f32>| {
             let f = Vector2::new(p.x, p.y);
-            (f.dot(&w), f.dot(&u), p.z)
-        }));
+            (f.dot(&u), f.dot(&w), p.z)
+        };
+        proj.clear();
+        proj.extend(strip_points.iter().map(project));
         // Lines every `line_step_m` across the deepest level's footprint (it holds every
         // shallower one).
-        let deepest_tip = levels.iter().map(|l| l.tip_z).fold(f32::INFINITY, f32::min);
         let (b_lo, b_hi) = proj
             .iter()
-            .filter(|q| q.2 >= deepest_tip)
             .fold((f32::INFINITY, f32::NEG_INFINITY), |(lo, hi), q| {
-                (lo.min(q.0), hi.max(q.0))
+                (lo.min(q.1), hi.max(q.1))
             });
         if b_lo > b_hi {
             continue;
         }
         let lines = ((b_hi - b_lo) / params.line_step_m).floor() as i32;
         let first = b_lo + 0.5 * ((b_hi - b_lo) - lines as f32 * params.line_step_m);
-        // Every point, in order along the closing axis, into the lines whose jaw width holds
-        // it: each line's points come out sorted by a without sorting them again.
-        sort_by_key_binned(&mut proj, &mut scratch, |q| q.1);
-        by_line.resize_with(lines as usize + 1, Vec::new);
-        by_line.iter_mut().for_each(Vec::clear);
-        for &(b, a, z) in &proj {
-            let k0 = ((b - half_jaw - first) / params.line_step_m)
-                .ceil()
-                .max(0.0) as i32;
-            let k1 = (((b + half_jaw - first) / params.line_step_m).floor() as i32).min(lines);
-            for k in k0..=k1 {
-                by_line[k as usize].push((a, b, z));
+        // In order along the closing axis into the lines: each line's points come out
+        // sorted by a without sorting them again.
+        let deal = |proj: &mut Vec<(f32, f32, f32)>,
+                    scratch: &mut Vec<(f32, f32, f32)>,
+                    by_line: &mut Vec<Vec<(f32, f32, f32)>>| {
+            sort_by_key_binned(proj, scratch, |q| q.0);
+            by_line.resize_with(lines as usize + 1, Vec::new);
+            by_line.iter_mut().for_each(Vec::clear);
+            for &q in proj.iter() {
+                let b = q.1;
+                let k0 = ((b - half_jaw - first) / params.line_step_m)
+                    .ceil()
+                    .max(0.0) as i32;
+                let k1 = (((b + half_jaw - first) / params.line_step_m).floor() as i32).min(lines);
+                for k in k0..=k1 {
+                    by_line[k as usize].push(q);
+                }
             }
-        }
-        for (k, window) in by_line.iter().enumerate().take(lines as usize + 1) {
+        };
+        deal(&mut proj, &mut scratch, &mut by_line);
+        proj.clear();
+        proj.extend(floor_points.iter().map(project));
+        deal(&mut proj, &mut scratch, &mut floor_by_line);
+        for (k, (window, floor_window)) in by_line.iter().zip(&floor_by_line).enumerate() {
             let b0 = first + k as f32 * params.line_step_m;
             for level in levels.iter_mut() {
                 let tip_z = level.tip_z;
@@ -221,14 +246,14 @@ fn search_levels(
                 let jaw_mid_z = tip_z + 0.5 * gripper.finger_length_m;
                 // The strip above the tips and the floor well below them, both by a.
                 strip.clear();
+                strip.extend(window.iter().filter(|q| q.2 >= tip_z));
                 floor.clear();
-                for &(a, b, z) in window {
-                    if z >= tip_z {
-                        strip.push((a, b, z));
-                    } else if z < deep_z {
-                        floor.push((a, b));
-                    }
-                }
+                floor.extend(
+                    floor_window
+                        .iter()
+                        .filter(|q| q.2 < deep_z)
+                        .map(|q| (q.0, q.1)),
+                );
                 if strip.len() < MIN_STRIP_POINTS {
                     continue;
                 }
@@ -275,6 +300,36 @@ fn search_levels(
             }
         }
     }
+}
+
+/// Cell of the floor's view from above (m): well inside the [`GAP_EDGE_M`] a floor point
+/// may lie off a gap and still show it open.
+const FLOOR_CELL_M: f32 = 0.002;
+
+/// One point per [`FLOOR_CELL_M`] cell (seen from above) of the points below `below_z`:
+/// the cell's lowest.
+fn floor_cells(points: &[Point3<f32>], below_z: f32) -> Vec<Point3<f32>> {
+    // Sorted, not hashed: the order must not depend on a hasher's seed (replays are bit
+    // for bit).
+    let mut keyed: Vec<((i32, i32), Point3<f32>)> = points
+        .iter()
+        .filter(|p| p.z < below_z)
+        .map(|p| {
+            let cell = (
+                (p.x / FLOOR_CELL_M).floor() as i32,
+                (p.y / FLOOR_CELL_M).floor() as i32,
+            );
+            (cell, *p)
+        })
+        .collect();
+    keyed.sort_unstable_by(|(c, p), (d, q)| {
+        c.cmp(d)
+            .then(p.z.total_cmp(&q.z))
+            .then(p.x.total_cmp(&q.x))
+            .then(p.y.total_cmp(&q.y))
+    });
+    keyed.dedup_by_key(|(c, _)| *c);
+    keyed.into_iter().map(|(_, p)| p).collect()
 }
 
 /// Clearance a side (m) that makes the deepest level's best grasp good enough not to search
@@ -635,6 +690,23 @@ mod tests {
             }
         }
         pts
+    }
+
+    #[test]
+    fn the_floor_keeps_each_cells_lowest_point_in_any_input_order() {
+        // A wall seen from above: 20 heights on each of 5 cells, and one point above the cut.
+        let mut points: Vec<Point3<f32>> = (0..100)
+            .map(|i| {
+                let cell = (i % 5) as f32;
+                Point3::new(0.0005 + cell * FLOOR_CELL_M, 0.0005, 0.001 * (i / 5) as f32)
+            })
+            .collect();
+        points.push(Point3::new(0.02, 0.0005, 0.5));
+        let floor = floor_cells(&points, 0.1);
+        assert_eq!(floor.len(), 5);
+        assert!(floor.iter().all(|p| p.z == 0.0));
+        points.reverse();
+        assert_eq!(floor_cells(&points, 0.1), floor);
     }
 
     #[test]
