@@ -162,9 +162,13 @@ fn one_side(
     let mut row = Vec::new();
     let mut scored_points = Vec::new();
     let mut q = Vec::new();
+    let mut scratch = Vec::new();
     for &i in &flattest {
         let p = downsized[i];
-        clouds.cut2_tree.nearest(&p, k_ac, &mut idx);
+        // Eq. 2.27–2.40 use the neighbours as a set: their order does not matter.
+        clouds
+            .cut2_tree
+            .nearest_any_order(&p, k_ac, &mut scratch, &mut idx);
         neigh.clear();
         neigh.extend(idx.iter().map(|&j| clouds.cut2[j]));
         quality::angle_row(&p, &neigh, reference, &mut row);
