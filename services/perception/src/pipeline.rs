@@ -699,7 +699,10 @@ impl Perception {
         if input.frame == InputFrame::Base {
             return;
         }
+        // As a matrix: a quaternion rotation per point costs twice the multiplications.
         let to_working = working_to_input.inverse();
+        let r = to_working.rotation.to_rotation_matrix().into_inner();
+        let t = to_working.translation.vector;
         if self.work.len() != input.points.len() {
             self.work.clear();
             self.work.resize(input.points.len(), PointXYZRGB::INVALID);
@@ -707,7 +710,7 @@ impl Perception {
         for row in window.rows(input.width as usize) {
             for (w, p) in self.work[row.clone()].iter_mut().zip(&input.points[row]) {
                 *w = if p.is_finite() {
-                    let q = to_working * Point3::new(p.x, p.y, p.z);
+                    let q = r * nalgebra::Vector3::new(p.x, p.y, p.z) + t;
                     PointXYZRGB::new(q.x, q.y, q.z, p.rgb)
                 } else {
                     *p

@@ -154,29 +154,54 @@ impl VoxelGrid {
         self.window = window;
         self.frame_width = frame_width;
         let gen_now = self.generation;
+        // The cell arithmetic inlined, by the reciprocal of the leaf: it is most of the work
+        // on 307k points. Neighbouring pixels mostly fall into the cell of the last one
+        // (a 1 cm leaf holds about 6 pixels of a row at 1 m), so that cell is remembered
+        // and the dense grid, megabytes large, is looked up only when the cell changes.
+        let inv_leaf = 1.0 / leaf_m;
+        let (lo, hi) = (bounds.min, bounds.max);
+        let last = [dims[0] - 1, dims[1] - 1, dims[2] - 1];
+        let mut last_cell = usize::MAX;
+        let mut last_v = NONE;
         let mut slot_of_raw = 0usize;
         for row in window.rows(frame_width) {
             let first = row.start;
             for (j, p) in raw[row].iter().enumerate() {
                 let here = slot_of_raw;
                 slot_of_raw += 1;
-                let i = first + j;
-                if !p.is_finite() || !keep(i, p) {
+                // Inside the box (NaN compares false, so it is left out too).
+                let inside = p.x >= lo[0]
+                    && p.x <= hi[0]
+                    && p.y >= lo[1]
+                    && p.y <= hi[1]
+                    && p.z >= lo[2]
+                    && p.z <= hi[2];
+                if !inside || !keep(first + j, p) {
                     continue;
                 }
-                let Some(cell) = self.cell_index(&[p.x, p.y, p.z]) else {
-                    continue;
-                };
-                let slot = &mut self.cells[cell];
-                let v = if slot.0 == gen_now {
-                    slot.1
+                let c = [
+                    (((p.x - lo[0]) * inv_leaf) as usize).min(last[0]),
+                    (((p.y - lo[1]) * inv_leaf) as usize).min(last[1]),
+                    (((p.z - lo[2]) * inv_leaf) as usize).min(last[2]),
+                ];
+                let cell = (c[2] * dims[1] + c[1]) * dims[0] + c[0];
+                let v = if cell == last_cell {
+                    last_v
                 } else {
-                    let v = self.counts.len() as u32;
-                    *slot = (gen_now, v);
-                    self.sums.push([0.0; 3]);
-                    self.rgb_sums.push([0; 3]);
-                    self.counts.push(0);
-                    self.cell_of.push(cell as u32);
+                    let slot = &mut self.cells[cell];
+                    let v = if slot.0 == gen_now {
+                        slot.1
+                    } else {
+                        let v = self.counts.len() as u32;
+                        *slot = (gen_now, v);
+                        self.sums.push([0.0; 3]);
+                        self.rgb_sums.push([0; 3]);
+                        self.counts.push(0);
+                        self.cell_of.push(cell as u32);
+                        v
+                    };
+                    last_cell = cell;
+                    last_v = v;
                     v
                 };
                 let k = v as usize;
@@ -212,23 +237,6 @@ impl VoxelGrid {
         self.alive.clear();
         self.alive.resize(self.points.len(), true);
         Ok(())
-    }
-
-    fn cell_coords(&self, p: &[f32; 3]) -> Option<[usize; 3]> {
-        let b = self.bounds?;
-        if !b.contains(p) {
-            return None;
-        }
-        let mut c = [0usize; 3];
-        for k in 0..3 {
-            c[k] = (((p[k] - b.min[k]) / self.leaf_m) as usize).min(self.dims[k] - 1);
-        }
-        Some(c)
-    }
-
-    fn cell_index(&self, p: &[f32; 3]) -> Option<usize> {
-        self.cell_coords(p)
-            .map(|c| (c[2] * self.dims[1] + c[1]) * self.dims[0] + c[0])
     }
 
     pub fn leaf_m(&self) -> f32 {

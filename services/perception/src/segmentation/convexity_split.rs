@@ -24,8 +24,10 @@
 //! at least `min_part_points` and `min_part_fraction` of the cluster and reach down within
 //! `max_base_gap_m` of its lowest point (a handle or a neck hangs above it); and the concave
 //! connections cut reach down there too and rise at least `min_seam_height_m` (a mug's front
-//! and the inside seen over its rim meet only up at the rim). Each part is tried again, so
-//! three objects in a row come apart too.
+//! and the inside seen over its rim meet only up at the rim), unbroken by more than
+//! `max_seam_gap_m` (PCL's stereo mug was cut at two bridges, one low by the handle and one
+//! at the rim, 5 cm apart: a seam in extent, but no contact line of two objects). Each part
+//! is tried again, so three objects in a row come apart too.
 
 use nalgebra::{Point3, Vector3};
 use serde::{Deserialize, Serialize};
@@ -60,6 +62,9 @@ pub struct ConvexSplitParams {
     pub max_base_gap_m: f32,
     /// The seam rises at least this much (m). Default 0.03.
     pub min_seam_height_m: f32,
+    /// Largest gap in height between the seam's concave connections (m): a seam rises
+    /// unbroken. Default 0.025.
+    pub max_seam_gap_m: f32,
 }
 
 impl Default for ConvexSplitParams {
@@ -75,6 +80,7 @@ impl Default for ConvexSplitParams {
             min_part_fraction: 0.15,
             max_base_gap_m: 0.02,
             min_seam_height_m: 0.03,
+            max_seam_gap_m: 0.025,
         }
     }
 }
@@ -99,6 +105,8 @@ pub struct ConvexSplitScratch {
     v_next: Vec<f32>,
     order: Vec<u32>,
     in_first: Vec<bool>,
+    /// Heights of the concave connections a cut crosses.
+    seam_heights: Vec<f32>,
 }
 
 const NONE: u32 = u32::MAX;
@@ -235,7 +243,7 @@ fn seam_cut(
         return false;
     }
     let (mut cut, mut cut_concave) = (0usize, 0usize);
-    let (mut seam_low, mut seam_high) = (f32::INFINITY, f32::NEG_INFINITY);
+    s.seam_heights.clear();
     for a in (0..n).filter(|&a| s.in_first[a]) {
         for e in s.offsets[a] as usize..s.offsets[a + 1] as usize {
             let b = s.targets[e] as usize;
@@ -245,15 +253,38 @@ fn seam_cut(
             cut += 1;
             if s.concave[e] {
                 cut_concave += 1;
-                let h = (height(a) + height(b)) * 0.5;
-                seam_low = seam_low.min(h);
-                seam_high = seam_high.max(h);
+                s.seam_heights.push((height(a) + height(b)) * 0.5);
             }
         }
     }
     cut_concave as f32 >= params.min_seam_concave * cut as f32
-        && seam_low <= ground
-        && seam_high - seam_low >= params.min_seam_height_m
+        && rises_from_the_ground(
+            &mut s.seam_heights,
+            ground,
+            params.min_seam_height_m,
+            params.max_seam_gap_m,
+        )
+}
+
+/// Whether some unbroken run of `heights` (no gap over `max_gap`) starts at or below
+/// `ground` and rises at least `min_rise`.
+fn rises_from_the_ground(heights: &mut [f32], ground: f32, min_rise: f32, max_gap: f32) -> bool {
+    heights.sort_unstable_by(f32::total_cmp);
+    let Some(&lowest) = heights.first() else {
+        return false;
+    };
+    let mut start = lowest;
+    let mut prev = lowest;
+    for &h in heights.iter() {
+        if h - prev > max_gap {
+            start = h;
+        }
+        if start <= ground && h - start >= min_rise {
+            return true;
+        }
+        prev = h;
+    }
+    false
 }
 
 /// Each member's normal from its neighbours in the cluster, facing the sensor (`None` where
@@ -534,6 +565,20 @@ mod tests {
     }
 
     const SENSOR: Point3<f32> = Point3::new(-0.8, 0.4, 0.6);
+
+    #[test]
+    fn a_seam_must_rise_unbroken_from_the_ground() {
+        // A contact line from the base up, with the gaps a noisy fold leaves.
+        let mut line = [0.012, 0.03, 0.021, 0.05, 0.07, 0.055];
+        assert!(rises_from_the_ground(&mut line, 0.02, 0.03, 0.025));
+        // PCL's stereo mug: two bridges, by the handle low and at the rim, 5 cm apart.
+        let mut bridges = [0.022, 0.024, 0.034, 0.082, 0.085, 0.091, 0.097];
+        assert!(!rises_from_the_ground(&mut bridges, 0.035, 0.03, 0.025));
+        // Unbroken but starting above the ground (a handle's fold).
+        let mut high = [0.05, 0.06, 0.07, 0.09];
+        assert!(!rises_from_the_ground(&mut high, 0.02, 0.03, 0.025));
+        assert!(!rises_from_the_ground(&mut [], 0.02, 0.03, 0.025));
+    }
 
     #[test]
     fn two_boxes_side_by_side_come_apart_where_they_touch() {
