@@ -867,7 +867,6 @@ impl Perception {
                     rh as u32,
                     &self.full_mask,
                     m,
-                    &mut self.mls,
                     &mut self.smoothed,
                 );
             }

@@ -132,7 +132,6 @@ fn preprocessing_2_brings_the_full_resolution_can_closer_to_its_true_surface() {
         h,
         &mask,
         &OrganizedMlsParams::default(),
-        &mut MlsScratch::default(),
         &mut out,
     );
     // RMS distance to the can's side wall of the points on it (away from its top rim).

@@ -171,8 +171,9 @@ pub struct MlsStats {
     pub sparse: usize,
 }
 
-/// Reusable buffers of [`mls_smoothing`] and [`organized_mls_smoothing`]: the neighbour
-/// index, one point's neighbours, and the new positions, applied after all are computed.
+/// Reusable buffers of [`mls_smoothing`]: the neighbour index, one point's neighbours, and
+/// the new positions, applied after all are computed. ([`organized_mls_smoothing`] needs
+/// none: it sums each pixel's window as it reads it.)
 #[derive(Debug, Default)]
 pub struct MlsScratch {
     index: NeighborIndex,
@@ -230,31 +231,28 @@ impl Kernel {
         if others < self.min_neighbors.max(3) {
             return Outcome::Sparse;
         }
-        // w, wx, wy, wz, wxx, wxy, wxz, wyy, wyz, wzz: ten independent running sums, kept in
-        // registers.
-        let k2 = self.inv_two_sigma_sq;
-        let mut s = [0.0f32; 10];
+        let mut m = Moments::default();
         for q in near {
-            let [x, y, z] = q.offset;
-            let w = if k2 > 0.0 {
-                gaussian_weight(q.d2 * k2)
-            } else {
-                1.0
-            };
-            let w = if q.id == skip { 0.0 } else { w };
-            let (wx, wy, wz) = (w * x, w * y, w * z);
-            s[0] += w;
-            s[1] += wx;
-            s[2] += wy;
-            s[3] += wz;
-            s[4] += wx * x;
-            s[5] += wx * y;
-            s[6] += wx * z;
-            s[7] += wy * y;
-            s[8] += wy * z;
-            s[9] += wz * z;
+            let w = if q.id == skip { 0.0 } else { self.weight(q.d2) };
+            m.add(w, q.offset);
         }
-        let s = s.map(f64::from);
+        self.project(p, &m)
+    }
+
+    /// The weight of a neighbour `d2` (squared distance) from the point.
+    #[inline]
+    fn weight(&self, d2: f32) -> f32 {
+        let k2 = self.inv_two_sigma_sq;
+        if k2 > 0.0 {
+            gaussian_weight(d2 * k2)
+        } else {
+            1.0
+        }
+    }
+
+    /// The plane of the weighted moments and `p` moved onto it (or why not).
+    fn project(&self, p: &Point3<f32>, m: &Moments) -> Outcome {
+        let s = m.0.map(f64::from);
         let inv = 1.0 / s[0];
         let m = [s[1] * inv, s[2] * inv, s[3] * inv];
         let cov = SymMat3 {
@@ -285,6 +283,29 @@ impl Kernel {
             (f64::from(p.y) + t * n.y) as f32,
             (f64::from(p.z) + t * n.z) as f32,
         ))
+    }
+}
+
+/// Weighted moments of neighbour offsets: w, wx, wy, wz, wxx, wxy, wxz, wyy, wyz, wzz, ten
+/// independent running sums, kept in registers.
+#[derive(Debug, Default, Clone, Copy)]
+struct Moments([f32; 10]);
+
+impl Moments {
+    #[inline]
+    fn add(&mut self, w: f32, [x, y, z]: [f32; 3]) {
+        let s = &mut self.0;
+        let (wx, wy, wz) = (w * x, w * y, w * z);
+        s[0] += w;
+        s[1] += wx;
+        s[2] += wy;
+        s[3] += wz;
+        s[4] += wx * x;
+        s[5] += wx * y;
+        s[6] += wx * z;
+        s[7] += wy * y;
+        s[8] += wy * z;
+        s[9] += wz * z;
     }
 }
 
@@ -371,7 +392,6 @@ pub fn organized_mls_smoothing(
     height: u32,
     mask: &[bool],
     params: &OrganizedMlsParams,
-    scratch: &mut MlsScratch,
     out: &mut [PointXYZRGB],
 ) -> MlsStats {
     let (w, h) = (width as usize, height as usize);
@@ -388,7 +408,6 @@ pub fn organized_mls_smoothing(
         params.min_neighbors,
         params.weighting,
     );
-    let near = &mut scratch.near;
     let stride = params.stride_px.max(1);
     // Steps of `stride` either side that stay inside the window.
     let steps = (params.window_px / 2 / stride) as isize;
@@ -409,7 +428,10 @@ pub fn organized_mls_smoothing(
                 continue;
             }
             let p = position(src);
-            near.clear();
+            // Gathered and summed in one pass (the window's pixels are visited once, in the
+            // order `Kernel::fit` would sum them).
+            let mut moments = Moments::default();
+            let mut count = 0usize;
             for y in offsets(v, h) {
                 let row = y * w;
                 for x in offsets(u, w) {
@@ -417,14 +439,20 @@ pub fn organized_mls_smoothing(
                     if j != i && mask[j] {
                         let q = &points[j];
                         let d = [q.x - p.x, q.y - p.y, q.z - p.z];
+                        let d2 = d[0] * d[0] + d[1] * d[1] + d[2] * d[2];
                         // NaN fails the `<=`.
-                        if d[0] * d[0] + d[1] * d[1] + d[2] * d[2] <= kernel.radius_sq {
-                            near.push(Neighbor::new(j as u32, d));
+                        if d2 <= kernel.radius_sq {
+                            moments.add(kernel.weight(d2), d);
+                            count += 1;
                         }
                     }
                 }
             }
-            let outcome = kernel.fit(&p, i as u32, near);
+            let outcome = if count < kernel.min_neighbors.max(3) {
+                Outcome::Sparse
+            } else {
+                kernel.project(&p, &moments)
+            };
             stats.count(&outcome);
             out[i] = match outcome {
                 Outcome::Projected(q) => PointXYZRGB::new(q.x, q.y, q.z, src.rgb),
@@ -722,15 +750,8 @@ mod tests {
         }
         let mask: Vec<bool> = (0..pts.len()).map(|i| i as u32 % w >= 6).collect();
         let mut out = vec![PointXYZRGB::new(9.0, 9.0, 9.0, 0); pts.len()];
-        let stats = organized_mls_smoothing(
-            &pts,
-            w,
-            h,
-            &mask,
-            &OrganizedMlsParams::default(),
-            &mut MlsScratch::default(),
-            &mut out,
-        );
+        let stats =
+            organized_mls_smoothing(&pts, w, h, &mask, &OrganizedMlsParams::default(), &mut out);
         let rms = |cloud: &[PointXYZRGB]| {
             let inner: Vec<f32> = (0..pts.len())
                 .filter(|&i| {
@@ -769,15 +790,8 @@ mod tests {
         let pts = organized(w, h, |x, _| 1.0 + x.abs());
         let mask = vec![true; pts.len()];
         let mut out = vec![PointXYZRGB::INVALID; pts.len()];
-        let stats = organized_mls_smoothing(
-            &pts,
-            w,
-            h,
-            &mask,
-            &OrganizedMlsParams::default(),
-            &mut MlsScratch::default(),
-            &mut out,
-        );
+        let stats =
+            organized_mls_smoothing(&pts, w, h, &mask, &OrganizedMlsParams::default(), &mut out);
         let mut ridge = 0.0f32;
         let mut worst = 0.0f32;
         for (i, (p, o)) in pts.iter().zip(&out).enumerate() {
@@ -803,7 +817,6 @@ mod tests {
             2,
             &[true; 8],
             &OrganizedMlsParams::default(),
-            &mut MlsScratch::default(),
             &mut out,
         );
     }
