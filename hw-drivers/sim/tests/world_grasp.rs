@@ -259,10 +259,17 @@ fn refuses_a_grasp_on_an_edge() {
             finger,
             angle_deg,
             limit_deg,
+            pad_offset_m,
+            normal,
         }) => {
             assert!(finger == 1 || finger == 2);
             assert_close(angle_deg, 45.0, 0.5, "edge contact angle");
             assert_close(limit_deg, 0.5_f32.atan().to_degrees(), 1e-4, "cone");
+            // The vertical edge straight ahead is met first by the pad's centre line, and
+            // the faces either side of it are vertical.
+            assert_close(pad_offset_m[0], 0.0, 1e-4, "across the pad");
+            assert_close(normal.z, 0.0, 1e-3, "normal of a vertical face");
+            assert_close(normal.norm(), 1.0, 1e-4, "unit normal");
         }
         other => panic!("expected a friction cone refusal, got {other:?}"),
     }
@@ -333,9 +340,23 @@ fn refuses_a_slanted_face_outside_the_friction_cone() {
             finger: 1,
             angle_deg,
             limit_deg,
+            pad_offset_m,
+            normal,
         }) => {
             assert_close(angle_deg, 35.0, 0.01, "slant");
             assert_close(limit_deg, 26.565, 0.001, "atan(0.5)");
+            // The slanted face leans 35° out of the vertical, and the pad meets it on its
+            // length (0 at the fingertip, 30 mm at the palm end).
+            assert_close(
+                normal.z.abs(),
+                35.0_f32.to_radians().sin(),
+                1e-3,
+                "slant of the normal",
+            );
+            assert!(
+                (0.0..=0.0301).contains(&pad_offset_m[1]),
+                "first touch {pad_offset_m:?} not on the pad"
+            );
         }
         other => panic!("expected a friction cone refusal of finger 1, got {other:?}"),
     }

@@ -103,15 +103,27 @@ pub enum GraspFailure {
         opening_m: f32,
     },
     /// A contact normal lies outside the friction cone: the pad would slide off the surface
-    /// (a slanted face, or an edge).
+    /// (a slanted face, or an edge). Where on the pad it touched first tells which: the
+    /// tip row on a surface that widens below the tips, a side edge on one that widens
+    /// sideways, inside the pad on a slanted face.
     #[error(
-        "finger {finger} on object {object}: the contact normal is {angle_deg:.1}° from the push direction, outside the friction cone of {limit_deg:.1}°"
+        "finger {finger} on object {object}: the contact normal is {angle_deg:.1}° from the push direction, outside the friction cone of {limit_deg:.1}°; first touch {:.1} mm from the pad's centre line and {:.1} mm up from its tip, surface normal ({:.2}, {:.2}, {:.2}) in the base frame",
+        pad_offset_m[0] * 1000.0,
+        pad_offset_m[1] * 1000.0,
+        normal.x,
+        normal.y,
+        normal.z
     )]
     OutsideFrictionCone {
         object: usize,
         finger: u8,
         angle_deg: f32,
         limit_deg: f32,
+        /// Where the pad touched first: across the pad from its centre line (gripper x) and
+        /// from the fingertip towards the palm (m).
+        pad_offset_m: [f32; 2],
+        /// Unit outward surface normal there, base frame.
+        normal: Vector3<f32>,
     },
     /// The weight along the pads exceeds what friction holds: the object slides out.
     #[error(
@@ -363,6 +375,8 @@ fn chord_width(body: &Body<'_>, gripper_to_object: &Isometry3<f32>, samples: &[(
 struct Patch {
     /// Gripper frame, before the push.
     center: Point3<f32>,
+    /// The first hit, gripper frame: where the pad touched first.
+    first: Point3<f32>,
     normal: Vector3<f32>,
     samples: usize,
     torsion_radius_m: f32,
@@ -399,6 +413,7 @@ fn patch(scan: &FingerScan, nearest: f32, params: &ContactParams) -> Option<Patc
         / n;
     Some(Patch {
         center,
+        first: first.point,
         normal: first.normal,
         samples: in_patch.len(),
         torsion_radius_m: spread.max(2.0 / 3.0 * params.contact_patch_radius_m),
@@ -437,6 +452,10 @@ fn evaluate(
                 finger,
                 angle_deg,
                 limit_deg,
+                // Pad samples run from the tip (z = 0) back towards the palm (z < 0); `0 −`
+                // keeps the tip row at +0.
+                pad_offset_m: [p.first.x, 0.0 - p.first.z],
+                normal: gripper_pose * p.normal,
             });
         }
         Ok(Contact {
