@@ -270,6 +270,14 @@ fn refuses_a_grasp_on_an_edge() {
             assert_close(pad_offset_m[0], 0.0, 1e-4, "across the pad");
             assert_close(normal.z, 0.0, 1e-3, "normal of a vertical face");
             assert_close(normal.norm(), 1.0, 1e-4, "unit normal");
+            // In the base frame the normal is one of the unturned box's faces (±x or ±y); in
+            // the gripper's frame, turned 45°, it would lie between them.
+            assert_close(
+                normal.x.abs().max(normal.y.abs()),
+                1.0,
+                1e-3,
+                "a face normal of the box, base frame",
+            );
         }
         other => panic!("expected a friction cone refusal, got {other:?}"),
     }
