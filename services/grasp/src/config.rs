@@ -237,6 +237,15 @@ pub struct ImprovedParams {
     /// Weight of the contact angles against the distance from the centre (m per rad) in the
     /// ranking. Default 0.02.
     pub angle_weight_m_per_rad: f32,
+    /// Rank penalty per metre of clearance a side under 3 mm (m/m): where the object barely
+    /// fits, a line further off its centre that leaves the jaws more room is preferred. The
+    /// footprint reads a round object's top 3–5 mm narrow (sampling, edge trim and
+    /// smoothing), so a centred line on a can that barely fits lands a jaw on its rim.
+    /// Default 10: 1 mm of clearance is worth 1 cm of lever arm (`grasp-eval`, 50 poses ×
+    /// 11 objects, side by side with 0 on seeds 1–4: 80.7 → 81.6, 82.4 → 82.7,
+    /// 79.5 → 80.5, 77.3 → 78.7 %; the 6.6 cm can 86 → 94, 88 → 90, 94 → 96, 80 → 84 %,
+    /// the soup can 42 → 44, 42 → 46, 34 → 42, 22 → 30 %).
+    pub tight_clearance_weight: f32,
     /// When the footprint search finds no candidate, take the thesis method's (2.2.2–2.2.4),
     /// checked the same way. Default true (`grasp-eval`, 50 poses: the mustard bottle 14 %
     /// without, the thesis method alone 46 %).
@@ -256,6 +265,7 @@ impl Default for ImprovedParams {
             shallow_penalty: 0.5,
             max_lever_arm_m: 0.04,
             angle_weight_m_per_rad: 0.02,
+            tight_clearance_weight: 10.0,
             thesis_fallback: true,
         }
     }
@@ -346,6 +356,12 @@ impl Validate for GraspConfig {
                 i.angle_weight_m_per_rad,
                 0.0,
                 10.0,
+            );
+            v.in_range(
+                "tight_clearance_weight",
+                i.tight_clearance_weight,
+                0.0,
+                1000.0,
             );
         });
     }

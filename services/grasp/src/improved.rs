@@ -294,6 +294,8 @@ fn search_levels(
                         rank: lever
                             + 0.25 * along
                             + params.angle_weight_m_per_rad * (c.angles[0] + c.angles[1])
+                            + params.tight_clearance_weight
+                                * (COMFORTABLE_CLEARANCE_M - c.clearance).max(0.0)
                             + level.penalty,
                     });
                 }
@@ -427,6 +429,7 @@ struct SegmentCandidate {
     lo: f32,
     hi: f32,
     opening: f32,
+    clearance: f32,
     angles: [f32; 2],
 }
 
@@ -481,6 +484,7 @@ fn segment_candidate(
         lo,
         hi,
         opening,
+        clearance,
         angles,
     })
 }
@@ -859,5 +863,49 @@ mod tests {
             "{:?}",
             s.candidates.last()
         );
+    }
+
+    /// A block 80 mm long whose one half is 63.5 mm across (2.25 mm a side in the 68 mm
+    /// jaws) and the other 58 mm: the lines of the narrow half are 1 cm off the centre.
+    fn stepped_block() -> Vec<Point3<f32>> {
+        let mut pts = Vec::new();
+        for i in -27..=27 {
+            for j in -27..=27 {
+                let (a, b) = (i as f32 * 0.0015, j as f32 * 0.0015);
+                let half = if b < 0.0 { 0.03175 } else { 0.029 };
+                if a.abs() <= half {
+                    pts.push(Point3::new(0.6 + a, 0.1 + b, 0.62));
+                }
+            }
+        }
+        pts
+    }
+
+    #[test]
+    fn where_an_object_barely_fits_a_line_with_more_room_wins_over_the_centred_one() {
+        let search = |weight: f32| {
+            let params = ImprovedParams {
+                tight_clearance_weight: weight,
+                ..ImprovedParams::default()
+            };
+            let s = footprint_search(
+                &stepped_block(),
+                0.62,
+                0.5,
+                0.005,
+                &GripperGeometry::default(),
+                &params,
+            );
+            *s.candidates.first().unwrap()
+        };
+        // Without the penalty: the centred line, on the wide half's 63.5 mm.
+        let centred = search(0.0);
+        assert!(centred.lever_arm_m < 0.004, "{centred:?}");
+        assert!((centred.width_m - 0.0635).abs() < 0.002, "{centred:?}");
+        // With it, strong enough to pay for the lever arm: a line on the narrow half only.
+        let roomy = search(30.0);
+        assert!(roomy.grasp.tcp.y >= 0.1 + 0.008, "{roomy:?}");
+        assert!((roomy.width_m - 0.058).abs() < 0.002, "{roomy:?}");
+        assert!(roomy.grasp.opening_m() - roomy.width_m >= 2.0 * COMFORTABLE_CLEARANCE_M);
     }
 }
