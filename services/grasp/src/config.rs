@@ -239,8 +239,8 @@ pub struct ImprovedParams {
     pub angle_weight_m_per_rad: f32,
     /// Rank penalty per metre of clearance a side under 3 mm (m/m): where the object barely
     /// fits, a line further off its centre that leaves the jaws more room is preferred. The
-    /// footprint reads a round object's top 3–5 mm narrow (sampling, edge trim and
-    /// smoothing), so a centred line on a can that barely fits lands a jaw on its rim.
+    /// footprint reads a can's top 3–5 mm narrow (its far rim and its silhouette lose
+    /// points), so a centred line on a can that barely fits lands a jaw on its rim.
     /// Default 10: 1 mm of clearance is worth 1 cm of lever arm (`grasp-eval`, 50 poses ×
     /// 11 objects, side by side with 0 on seeds 1–4: 80.7 → 81.6, 82.4 → 82.7,
     /// 79.5 → 80.5, 77.3 → 78.7 %; the 6.6 cm can 86 → 94, 88 → 90, 94 → 96, 80 → 84 %,

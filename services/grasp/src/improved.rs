@@ -335,7 +335,8 @@ fn floor_cells(points: &[Point3<f32>], below_z: f32) -> Vec<Point3<f32>> {
 }
 
 /// Clearance a side (m) that makes the deepest level's best grasp good enough not to search
-/// shallower ones: the Kinect's edges read 1–3 mm wide.
+/// shallower ones, and below which a candidate's rank is raised (`tight_clearance_weight`):
+/// a box's edges read 1–3 mm wide, a can's top 3–5 mm narrow.
 const COMFORTABLE_CLEARANCE_M: f32 = 0.003;
 
 /// One tip height of the search.
