@@ -295,7 +295,7 @@ fn search_levels(
                             + 0.25 * along
                             + params.angle_weight_m_per_rad * (c.angles[0] + c.angles[1])
                             + params.tight_clearance_weight
-                                * (COMFORTABLE_CLEARANCE_M - c.clearance).max(0.0)
+                                * (COMFORTABLE_CLEARANCE_M - c.clearance()).max(0.0)
                             + level.penalty,
                     });
                 }
@@ -430,8 +430,14 @@ struct SegmentCandidate {
     lo: f32,
     hi: f32,
     opening: f32,
-    clearance: f32,
     angles: [f32; 2],
+}
+
+impl SegmentCandidate {
+    /// Clearance a side between the open jaws and the object (m).
+    fn clearance(&self) -> f32 {
+        0.5 * (self.opening - (self.hi - self.lo))
+    }
 }
 
 /// The grasp on one segment of a strip, if the jaws fit around it with clearance, the
@@ -485,7 +491,6 @@ fn segment_candidate(
         lo,
         hi,
         opening,
-        clearance,
         angles,
     })
 }
