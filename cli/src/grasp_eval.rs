@@ -53,6 +53,10 @@ pub struct EvalOptions<'a> {
     pub dump: Option<&'a Path>,
     /// Print the world model's account of every failed close to stderr.
     pub verbose: bool,
+    /// On a failed trial, put up to this many of the solver's next candidates that pass its
+    /// evaluation through the same checks, and count which one would have held: how much a
+    /// better ranking (or a retry) could gain. 0: off. Success counts the first grasp only.
+    pub alternatives: usize,
 }
 
 #[derive(Debug, Serialize)]
@@ -64,6 +68,10 @@ pub struct ObjectReport {
     pub failures: BTreeMap<String, usize>,
     pub compute_ms_median: f64,
     pub compute_ms_max: f64,
+    /// With `--alternatives`: of the failed trials, how many the k-th alternative (1-based)
+    /// would have saved first ("1", "2", ...), and how many none of them ("none").
+    #[serde(skip_serializing_if = "BTreeMap::is_empty")]
+    pub saved_by_alternative: BTreeMap<String, usize>,
 }
 
 #[derive(Debug, Serialize)]
@@ -150,6 +158,7 @@ pub fn grasp_eval(opts: &EvalOptions<'_>) -> Result<EvalReport, String> {
     let mut successes_total = 0;
     for (k, object) in objects.iter().enumerate() {
         let mut failures = BTreeMap::new();
+        let mut saved = BTreeMap::new();
         let mut successes = 0;
         let mut ms = Vec::new();
         for trial in 0..opts.trials {
@@ -162,9 +171,14 @@ pub fn grasp_eval(opts: &EvalOptions<'_>) -> Result<EvalReport, String> {
                 &mut ms,
                 &mut seen,
                 opts.verbose,
+                opts.alternatives,
             ) {
                 Ok(()) => successes += 1,
-                Err(reason) => {
+                Err((reason, alternative)) => {
+                    if opts.alternatives > 0 && !reason.starts_with("not_graspable") {
+                        let key = alternative.map_or("none".to_string(), |k| k.to_string());
+                        *saved.entry(key).or_insert(0) += 1;
+                    }
                     if let Some(dir) = opts.dump
                         && !seen.is_empty()
                     {
@@ -184,6 +198,7 @@ pub fn grasp_eval(opts: &EvalOptions<'_>) -> Result<EvalReport, String> {
             failures,
             compute_ms_median: median(&mut ms),
             compute_ms_max: ms.iter().copied().fold(0.0, f64::max),
+            saved_by_alternative: saved,
         });
     }
     Ok(EvalReport {
@@ -259,6 +274,8 @@ fn trial_seed(seed: u64, k: usize, trial: usize) -> u64 {
         .wrapping_add(((k as u64) << 32) | trial as u64)
 }
 
+/// One trial: `Err((reason, k))` with `k` the first of `alternatives` further candidates
+/// (1-based) that would have held.
 fn run_trial(
     object: &EvalObject,
     solver: &GraspSolver,
@@ -266,24 +283,73 @@ fn run_trial(
     compute_ms: &mut Vec<f64>,
     seen: &mut Vec<Point3<f32>>,
     verbose: bool,
-) -> Result<(), String> {
-    let View { pose, table_z } = see(object, seed, seen)?;
+    alternatives: usize,
+) -> Result<(), (String, Option<usize>)> {
+    let View { pose, table_z } = see(object, seed, seen).map_err(|e| (e, None))?;
     let points = &seen[..];
-    let top = object.scene.table.top_z_m;
-    let scene = &object.scene;
 
     // Grasp it.
-    let outcome = solver.solve(&GraspRequest {
-        points,
-        table_z_m: table_z,
-    });
+    let (outcome, others) = solver.solve_with_alternatives(
+        &GraspRequest {
+            points,
+            table_z_m: table_z,
+        },
+        alternatives,
+    );
     compute_ms.push(outcome.compute_ns as f64 / 1e6);
     let Some(g) = outcome.grasp else {
-        return Err(format!("not_graspable_{}", verdict_name(outcome.verdict)));
+        return Err((
+            format!("not_graspable_{}", verdict_name(outcome.verdict)),
+            None,
+        ));
     };
+    check_in_world(object, solver.config(), pose, &g, seed, verbose).map_err(|reason| {
+        let saved = others
+            .iter()
+            .position(|a| check_in_world(object, solver.config(), pose, a, seed, false).is_ok());
+        if verbose && alternatives > 0 {
+            eprintln!("  chosen: {} -> {reason}", in_object_frame(&pose, &g));
+            if let Some(k) = saved {
+                eprintln!(
+                    "  saved by #{}: {}",
+                    k + 1,
+                    in_object_frame(&pose, &others[k])
+                );
+            }
+        }
+        (reason, saved.map(|k| k + 1))
+    })
+}
 
+/// A grasp as the object sees it (its frame: origin at the bottom centre), for comparing
+/// grasps across poses.
+fn in_object_frame(pose: &Isometry3<f32>, g: &grasp::solver::Grasp) -> String {
+    let local = pose.inverse() * g.pose;
+    let t = local.translation.vector * 1e3;
+    let closing = local.rotation * Vector3::y();
+    format!(
+        "TCP ({:+.1}, {:+.1}, {:.1}) mm, closing along {:+.1}°, opening {:.1} mm, quality {:.2}",
+        t.x,
+        t.y,
+        t.z,
+        closing.y.atan2(closing.x).to_degrees(),
+        g.opening_m * 1e3,
+        g.quality
+    )
+}
+
+/// The grasp `g` on the object at `pose`: approach, close, lift.
+fn check_in_world(
+    object: &EvalObject,
+    config: &GraspConfig,
+    pose: Isometry3<f32>,
+    g: &grasp::solver::Grasp,
+    seed: u64,
+    verbose: bool,
+) -> Result<(), String> {
+    let top = object.scene.table.top_z_m;
+    let scene = &object.scene;
     // 1. Approach from above: the true mesh and the table.
-    let config = solver.config();
     let swept = GripperBody::new(
         &config.gripper,
         g.opening_m,
@@ -398,6 +464,16 @@ pub fn render_text(r: &EvalReport) -> String {
         ));
         for (reason, n) in &o.failures {
             s.push_str(&format!("      {n:>3} × {reason}\n"));
+        }
+        if !o.saved_by_alternative.is_empty() {
+            let mut by: Vec<(&String, &usize)> = o.saved_by_alternative.iter().collect();
+            // "1", "2", … "10" in order, "none" last.
+            by.sort_by_key(|(k, _)| k.parse::<usize>().unwrap_or(usize::MAX));
+            let by: Vec<String> = by.iter().map(|(k, n)| format!("{k}: {n}")).collect();
+            s.push_str(&format!(
+                "      failed grasps an alternative would have saved (k-th next candidate: trials) {}\n",
+                by.join(", ")
+            ));
         }
     }
     s.push_str(&format!(

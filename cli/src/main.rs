@@ -308,9 +308,15 @@ enum Cmd {
         /// Write each failed trial's object cloud here (PCD, base frame).
         #[arg(long)]
         dump: Option<PathBuf>,
-        /// Print the world model's account of each failed close (angles, forces).
+        /// Print the world model's account of each failed close (angles, forces); with
+        /// --alternatives, also each failed grasp and the one that would have saved it, in
+        /// the object's frame.
         #[arg(long)]
         verbose: bool,
+        /// On a failed grasp, try up to N of the solver's next valid candidates in the world
+        /// too and report which would have held (analysis; success counts the first only).
+        #[arg(long, default_value_t = 0)]
+        alternatives: usize,
         #[arg(long)]
         json: bool,
     },
@@ -1108,6 +1114,7 @@ fn run(cli: Cli) -> Result<(), String> {
             method,
             dump,
             verbose,
+            alternatives,
             json,
         } => {
             let config = grasp_cmd::load_config(config.as_deref(), method.as_deref())?;
@@ -1118,6 +1125,7 @@ fn run(cli: Cli) -> Result<(), String> {
                 config,
                 dump: dump.as_deref(),
                 verbose,
+                alternatives,
             })?;
             if json {
                 println!(

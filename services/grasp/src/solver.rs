@@ -157,10 +157,27 @@ impl GraspSolver {
         let start = Instant::now();
         let mut clock = Clock { last: start };
         let mut stages = StageTimes::default();
-        let mut outcome = self.solve_inner(request, &mut clock, &mut stages);
+        let mut outcome = self.solve_inner(request, &mut clock, &mut stages, &mut Vec::new(), 0);
         outcome.stages = stages;
         outcome.compute_ns = start.elapsed().as_nanos() as u64;
         outcome
+    }
+
+    /// [`solve`](Self::solve), and the next `n` candidates after the chosen one that pass the
+    /// same evaluation, in rank order: what a caller may try when the first grasp fails.
+    pub fn solve_with_alternatives(
+        &self,
+        request: &GraspRequest<'_>,
+        n: usize,
+    ) -> (GraspOutcome, Vec<Grasp>) {
+        let start = Instant::now();
+        let mut clock = Clock { last: start };
+        let mut stages = StageTimes::default();
+        let mut alternatives = Vec::new();
+        let mut outcome = self.solve_inner(request, &mut clock, &mut stages, &mut alternatives, n);
+        outcome.stages = stages;
+        outcome.compute_ns = start.elapsed().as_nanos() as u64;
+        (outcome, alternatives)
     }
 
     fn solve_inner(
@@ -168,6 +185,8 @@ impl GraspSolver {
         request: &GraspRequest<'_>,
         clock: &mut Clock,
         stages: &mut StageTimes,
+        alternatives: &mut Vec<Grasp>,
+        max_alternatives: usize,
     ) -> GraspOutcome {
         let c = &self.config;
         let t = &c.thesis;
@@ -338,6 +357,7 @@ impl GraspSolver {
         // 2.2.5: algorithm 4, then the gripper's cuboids.
         let mut evaluated = 0;
         let mut first_refusal: Option<String> = None;
+        let mut chosen: Option<(Grasp, usize)> = None;
         for cand in &candidates {
             evaluated += 1;
             if let Err(hit) = check_collision_areas(
@@ -369,17 +389,28 @@ impl GraspSolver {
                 first_refusal.get_or_insert_with(|| describe(&e));
                 continue;
             }
-            stages.evaluation_ns = clock.lap();
+            let grasp = Grasp {
+                points: cand.points,
+                pose,
+                opening_m: opening,
+                quality: cand.quality,
+                thesis_score: cand.thesis_score,
+            };
+            if chosen.is_none() {
+                stages.evaluation_ns = clock.lap();
+                chosen = Some((grasp, evaluated));
+            } else {
+                alternatives.push(grasp);
+            }
+            if alternatives.len() >= max_alternatives {
+                break;
+            }
+        }
+        if let Some((grasp, evaluated)) = chosen {
             return GraspOutcome {
                 verdict: GraspVerdict::Valid,
                 path,
-                grasp: Some(Grasp {
-                    points: cand.points,
-                    pose,
-                    opening_m: opening,
-                    quality: cand.quality,
-                    thesis_score: cand.thesis_score,
-                }),
+                grasp: Some(grasp),
                 candidates_evaluated: evaluated,
                 reason: String::new(),
                 first_estimate: Some(first),

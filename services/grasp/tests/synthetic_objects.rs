@@ -366,3 +366,45 @@ fn where_the_footprint_search_finds_nothing_the_thesis_candidates_are_tried() {
         thesis.grasp.unwrap().points.tcp
     );
 }
+
+#[test]
+fn alternatives_are_further_valid_grasps_after_the_chosen_one() {
+    // A 5 cm wide box seen from its long side: many lines across it hold.
+    let pts = box_view(0.7, 0.05, 0.05, 0.12, 0.1);
+    let request = GraspRequest {
+        points: &pts,
+        table_z_m: Some(TABLE_Z),
+    };
+    for method in [Method::Thesis, Method::Improved] {
+        let solver = GraspSolver::new(GraspConfig {
+            method,
+            ..Default::default()
+        });
+        let first = solver.solve(&request);
+        let (outcome, none) = solver.solve_with_alternatives(&request, 0);
+        assert!(none.is_empty(), "{method:?}: asked for none");
+        assert_eq!(outcome.grasp, first.grasp, "{method:?}");
+        let (outcome, alternatives) = solver.solve_with_alternatives(&request, 4);
+        assert_eq!(
+            outcome.grasp, first.grasp,
+            "{method:?}: the chosen grasp is the same"
+        );
+        assert_eq!(
+            outcome.candidates_evaluated, first.candidates_evaluated,
+            "{method:?}: counted up to the chosen one"
+        );
+        assert!(
+            !alternatives.is_empty() && alternatives.len() <= 4,
+            "{method:?}: {} alternatives",
+            alternatives.len()
+        );
+        let chosen = first.grasp.unwrap();
+        for a in &alternatives {
+            assert_ne!(
+                a.points, chosen.points,
+                "{method:?}: an alternative repeats the choice"
+            );
+            assert!(a.opening_m <= 0.068 + 1e-6);
+        }
+    }
+}

@@ -163,3 +163,55 @@ fn grasp_eval_reports_rates_and_reasons_in_json() {
     assert!(!o.status.success());
     assert!(String::from_utf8_lossy(&o.stderr).contains("/nonexistent.obj"));
 }
+
+#[test]
+fn grasp_eval_alternatives_count_what_the_next_candidates_would_have_saved() {
+    let Some(can) = data_file("meshes/ycb_005_tomato_soup_can.obj") else {
+        return;
+    };
+    let run = |extra: &[&str]| {
+        let mut args = vec![
+            "grasp-eval",
+            "--objects",
+            can.to_str().unwrap(),
+            "--trials",
+            "6",
+            "--seed",
+            "1",
+            "--json",
+        ];
+        args.extend_from_slice(extra);
+        autodidact_json(&args)
+    };
+    let plain = run(&[]);
+    let with = run(&["--alternatives", "50"]);
+    let (p, w) = (&plain["objects"][0], &with["objects"][0]);
+    assert!(
+        p.get("saved_by_alternative").is_none(),
+        "only with the flag: {plain}"
+    );
+    // The rate counts the first grasp only: the flag changes nothing of it.
+    assert_eq!(p["successes"], w["successes"], "{plain} {with}");
+    assert_eq!(p["failures"], w["failures"], "{plain} {with}");
+    // The soup can barely fits the 68 mm jaws: some of 6 trials fail at seed 1.
+    let failed_after_a_grasp: u64 = w["failures"]
+        .as_object()
+        .unwrap()
+        .iter()
+        .filter(|(k, _)| !k.starts_with("not_graspable"))
+        .map(|(_, n)| n.as_u64().unwrap())
+        .sum();
+    assert!(failed_after_a_grasp > 0, "{with}");
+    let saved = w["saved_by_alternative"].as_object().unwrap();
+    assert_eq!(
+        saved.values().map(|n| n.as_u64().unwrap()).sum::<u64>(),
+        failed_after_a_grasp,
+        "every failed grasp is saved by some k-th alternative or by none: {with}"
+    );
+    assert!(
+        saved
+            .keys()
+            .all(|k| k == "none" || k.parse::<usize>().is_ok_and(|k| (1..=50).contains(&k))),
+        "{with}"
+    );
+}
