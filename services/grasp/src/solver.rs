@@ -154,17 +154,12 @@ impl GraspSolver {
 
     /// Detects a grasp; every refusal is a verdict with its reason, never a panic.
     pub fn solve(&self, request: &GraspRequest<'_>) -> GraspOutcome {
-        let start = Instant::now();
-        let mut clock = Clock { last: start };
-        let mut stages = StageTimes::default();
-        let mut outcome = self.solve_inner(request, &mut clock, &mut stages, &mut Vec::new(), 0);
-        outcome.stages = stages;
-        outcome.compute_ns = start.elapsed().as_nanos() as u64;
-        outcome
+        self.solve_with_alternatives(request, 0).0
     }
 
     /// [`solve`](Self::solve), and the next `n` candidates after the chosen one that pass the
-    /// same evaluation, in rank order: what a caller may try when the first grasp fails.
+    /// same evaluation, in rank order: what a caller may try when the first grasp fails. The
+    /// outcome's compute time ends at the chosen grasp, as `solve`'s does.
     pub fn solve_with_alternatives(
         &self,
         request: &GraspRequest<'_>,
@@ -175,8 +170,14 @@ impl GraspSolver {
         let mut stages = StageTimes::default();
         let mut alternatives = Vec::new();
         let mut outcome = self.solve_inner(request, &mut clock, &mut stages, &mut alternatives, n);
+        let end = if outcome.grasp.is_some() && n > 0 {
+            // The clock's last lap is the choice; what follows is the alternatives.
+            clock.last
+        } else {
+            Instant::now()
+        };
         outcome.stages = stages;
-        outcome.compute_ns = start.elapsed().as_nanos() as u64;
+        outcome.compute_ns = (end - start).as_nanos() as u64;
         (outcome, alternatives)
     }
 
