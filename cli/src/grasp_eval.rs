@@ -175,7 +175,7 @@ pub fn grasp_eval(opts: &EvalOptions<'_>) -> Result<EvalReport, String> {
             ) {
                 Ok(()) => successes += 1,
                 Err((reason, alternative)) => {
-                    if opts.alternatives > 0 && !reason.starts_with("not_graspable") {
+                    if let Some(alternative) = alternative {
                         let key = alternative.map_or("none".to_string(), |k| k.to_string());
                         *saved.entry(key).or_insert(0) += 1;
                     }
@@ -274,8 +274,8 @@ fn trial_seed(seed: u64, k: usize, trial: usize) -> u64 {
         .wrapping_add(((k as u64) << 32) | trial as u64)
 }
 
-/// One trial: `Err((reason, k))` with `k` the first of `alternatives` further candidates
-/// (1-based) that would have held.
+/// One trial: `Err((reason, saved))`, `saved` set when a grasp failed in the world and
+/// `alternatives` were asked for: the first of them (1-based) that would have held, if any.
 fn run_trial(
     object: &EvalObject,
     solver: &GraspSolver,
@@ -284,7 +284,7 @@ fn run_trial(
     seen: &mut Vec<Point3<f32>>,
     verbose: bool,
     alternatives: usize,
-) -> Result<(), (String, Option<usize>)> {
+) -> Result<(), (String, Option<Option<usize>>)> {
     let View { pose, table_z } = see(object, seed, seen).map_err(|e| (e, None))?;
     let points = &seen[..];
 
@@ -317,7 +317,7 @@ fn run_trial(
                 );
             }
         }
-        (reason, saved.map(|k| k + 1))
+        (reason, (alternatives > 0).then_some(saved.map(|k| k + 1)))
     })
 }
 

@@ -198,7 +198,8 @@ fn grasp_eval_alternatives_count_what_the_next_candidates_would_have_saved() {
         .as_object()
         .unwrap()
         .iter()
-        .filter(|(k, _)| !k.starts_with("not_graspable"))
+        // Not the trials without a grasp: no solution, or perception saw no object.
+        .filter(|(k, _)| !k.starts_with("not_graspable") && !k.starts_with("perception"))
         .map(|(_, n)| n.as_u64().unwrap())
         .sum();
     assert!(failed_after_a_grasp > 0, "{with}");
