@@ -867,3 +867,77 @@ fn holds_a_can_and_a_mug_built_by_the_primitives() {
         );
     }
 }
+
+/// A can (radius 30 mm, 100 mm high) with a rolled rim: 1.5 mm proud at 96 mm, its flanks
+/// about 37° off the vertical.
+fn rimmed_can() -> WorldObject {
+    use sim::primitives::{mesh_properties, revolved};
+    let profile = [
+        (0.0, 0.0),
+        (0.03, 0.0),
+        (0.03, 0.094),
+        (0.0315, 0.096),
+        (0.03, 0.098),
+        (0.029, 0.1),
+        (0.0, 0.1),
+    ];
+    let mesh = revolved(&profile, 64).unwrap();
+    let props = mesh_properties(&mesh);
+    WorldObject {
+        name: "rimmed can".into(),
+        pose: Isometry3::translation(0.5, 0.0, TOP),
+        mass_kg: 0.3,
+        center_of_mass_m: props.center_of_mass_m,
+        mesh,
+    }
+}
+
+#[test]
+fn holds_a_can_by_its_rim_found_between_the_sample_rows() {
+    // Tips at 80.2 mm: the pad's sample rows lie at 80.2, 85.2, 90.2, 95.2 and 100.2 mm, and
+    // the one at 95.2 mm meets the rim's lower flank first (normal 37° down). The pad itself
+    // touches the rim where it is widest, at 96 mm, square to it.
+    let mut w = world(vec![rimmed_can()]);
+    w.set_gripper(top_down(0.5, 0.0, TOP + 0.0802, 0.0), PG70_MAX)
+        .unwrap();
+    let grasp = w.close_gripper().unwrap();
+    // 64 facets: across the rim between 2·31.5 mm·cos(π/64) and 63 mm, less what the search's
+    // 0.5 mm steps along the pad miss of the ring on its 0.75 mm/mm flanks (0.19 mm a side).
+    let inscribed = 0.063 * (PI / 64.0).cos() - 2.0 * 0.75 * 0.00025;
+    assert!(
+        grasp.width_m >= inscribed - 1e-5 && grasp.width_m <= 0.063 + 1e-5,
+        "width {} across the rim",
+        grasp.width_m
+    );
+    for c in grasp.contacts {
+        assert!(c.angle_deg < 360.0 / 64.0, "{c:?}");
+        assert!(c.normal.z.abs() < 1e-3, "{c:?}");
+    }
+}
+
+#[test]
+fn refuses_a_cone_that_widens_under_the_fingertips_between_the_sample_columns() {
+    // The same can upside down, gripped with the tips 1 mm above the rim's widest ring (now
+    // at 4 mm): the pad's tip edge rests on the flank, which leans 37° out under it, wherever
+    // the search across the pad lands.
+    let mut can = rimmed_can();
+    let flip = UnitQuaternion::from_axis_angle(&Vector3::x_axis(), PI);
+    can.pose = Isometry3::from_parts(Translation3::new(0.5, 0.0, TOP + 0.1), flip);
+    let mut w = world(vec![can]);
+    w.set_gripper(top_down(0.5, 0.0, TOP + 0.005, 0.0), PG70_MAX)
+        .unwrap();
+    match w.close_gripper() {
+        Err(GraspFailure::OutsideFrictionCone {
+            angle_deg,
+            pad_offset_m,
+            ..
+        }) => {
+            assert!(angle_deg > 30.0, "{angle_deg}");
+            assert!(
+                pad_offset_m[1].abs() < 1e-3,
+                "touch {pad_offset_m:?} not at the tip"
+            );
+        }
+        other => panic!("expected a friction cone refusal at the fingertips, got {other:?}"),
+    }
+}

@@ -20,9 +20,9 @@ pub const PAD_SAMPLES_Z: usize = 7;
 /// Sample rays start this far behind the pad surface (m), so that a pad resting on a face, or
 /// pressed up to this much into it (a compliant pad), still finds that face ahead.
 const RAY_BACKOFF_M: f32 = 0.001;
-/// Hits no more than this much (m) behind a finger's first hit belong to its contact patch:
+/// Hits no more than this much (m) behind a finger's first touch belong to its contact patch:
 /// the pad's compliance. A flat face under the pad is one patch; a curved or slanted surface
-/// gives a narrower patch around the first hit.
+/// gives a narrower patch around the first touch.
 pub const CONTACT_BAND_M: f32 = 0.001;
 
 /// One pad's contact with the grasped object, in the base frame at the moment of the grasp.
@@ -32,7 +32,9 @@ pub struct Contact {
     pub finger: u8,
     /// Centre of the contact patch (m, base frame): mean of the sample hits in the patch.
     pub point_m: Point3<f32>,
-    /// Unit surface normal out of the object at the first hit (base frame).
+    /// Unit surface normal out of the object at the pad's first touch (base frame), without
+    /// its component along the pad where the touch lies inside the pad's length (the
+    /// [module docs](super), check 3).
     pub normal: Vector3<f32>,
     /// Angle between `normal` and the reversed push direction of this finger (deg): 0 for a
     /// face square to the closing axis. Held only if ≤ `atan(mu)`.
@@ -371,32 +373,34 @@ fn chord_width(body: &Body<'_>, gripper_to_object: &Isometry3<f32>, samples: &[(
     width
 }
 
-/// A pad's contact patch: the hits within [`CONTACT_BAND_M`] of its first hit.
+/// A pad's contact patch: the hits within [`CONTACT_BAND_M`] of its first touch.
 struct Patch {
     /// Gripper frame, before the push.
     center: Point3<f32>,
-    /// The first hit, gripper frame: where the pad touched first.
+    /// The first touch, gripper frame.
     first: Point3<f32>,
     normal: Vector3<f32>,
     samples: usize,
     torsion_radius_m: f32,
 }
 
-fn patch(scan: &FingerScan, nearest: f32, params: &ContactParams) -> Option<Patch> {
-    let in_patch: Vec<&Hit> = scan
+/// The patch around the pad's first touch `first` ([`first_touch`]): it and the sample hits
+/// within [`CONTACT_BAND_M`] of it. Its normal is the first touch's, not a mean: on an edge
+/// the hits come from both adjacent faces, and their mean would pretend a face square to the
+/// pad.
+fn patch(scan: &FingerScan, first: &Hit, params: &ContactParams) -> Patch {
+    let mut in_patch: Vec<&Hit> = scan
         .hits
         .iter()
-        .filter(|h| h.distance_m <= nearest + CONTACT_BAND_M)
+        .filter(|h| h.distance_m <= first.distance_m + CONTACT_BAND_M)
         .collect();
-    // The normal of the first hit, not a mean: on an edge the hits come from both adjacent
-    // faces, and their mean would pretend a face square to the pad.
-    let first = in_patch.iter().copied().reduce(|best, h| {
-        if h.distance_m < best.distance_m {
-            h
-        } else {
-            best
-        }
-    })?;
+    // The first touch is a sample hit unless it was found between the samples.
+    if !in_patch
+        .iter()
+        .any(|h| (h.point - first.point).norm() < 1e-6)
+    {
+        in_patch.push(first);
+    }
     let n = in_patch.len() as f32;
     let center = Point3::from(
         in_patch
@@ -411,13 +415,99 @@ fn patch(scan: &FingerScan, nearest: f32, params: &ContactParams) -> Option<Patc
         .map(|h| (h.point.x - center.x).hypot(h.point.z - center.z))
         .sum::<f32>()
         / n;
-    Some(Patch {
+    Patch {
         center,
         first: first.point,
         normal: first.normal,
         samples: in_patch.len(),
         torsion_radius_m: spread.max(2.0 / 3.0 * params.contact_patch_radius_m),
-    })
+    }
+}
+
+/// Step of [`first_touch`]'s line searches over the pad (m): well under the mesh's facets and
+/// the 5 mm between sample rows.
+const TOUCH_STEP_M: f32 = 0.0005;
+
+/// The pad's first touch, found between the sample rays, and the contact normal there.
+///
+/// The sample grid is 4 × 5 mm: a feature narrower than a row spacing, such as a can's
+/// rolled rim, is met by the nearest row on its rounded underside, whose normal points
+/// 30–50° down although the pad touches the rim where it is widest, square to it. So the
+/// touch is searched along the pad's length (z) through the first hit's column, then across
+/// its width (x) at that height, and both once more from there, in [`TOUCH_STEP_M`] steps.
+///
+/// Where the touch lies strictly inside the pad's length, the surface is either tangent to the
+/// pad there or a ridge across it (a rim, a lid's edge): either way the pad's push meets it
+/// with no component along z, so the normal's z component is dropped. Across the pad (x) the
+/// normal is kept as the mesh has it: a vertical edge between two faces (a box gripped across
+/// its corners) is still met at its faces' angles, and a surface that widens towards the
+/// fingertip (a cone, a sphere above its equator) is touched at the tip row, tilt kept.
+fn first_touch(
+    body: &Body<'_>,
+    gripper_to_object: &Isometry3<f32>,
+    side: f32,
+    opening_m: f32,
+    model: &GripperModel,
+    start: &Hit,
+) -> Hit {
+    let dir_g = Vector3::new(0.0, -side, 0.0);
+    let dir_o = gripper_to_object * dir_g;
+    let max_toi = opening_m + RAY_BACKOFF_M;
+    let half_w = 0.5 * model.finger_pad_width_m;
+    let length = model.finger_pad_length_m;
+    // The pad's travel to touch at (x, z), and the surface there (object frame).
+    let probe = |x: f32, z: f32| -> Option<(f32, Vector3<f32>)> {
+        let origin_g = Point3::new(x, side * (0.5 * opening_m + RAY_BACKOFF_M), z);
+        let hit = cast(body.shape, &(gripper_to_object * origin_g), &dir_o, max_toi)?;
+        hit.front.then_some((hit.toi, hit.normal))
+    };
+    // The nearest touch on a line of the pad, `at(t)` for t in 0..=n, and its index.
+    let search = |n: usize, at: &dyn Fn(usize) -> (f32, f32)| {
+        let mut best: Option<(usize, f32, Vector3<f32>)> = None;
+        for i in 0..=n {
+            let (x, z) = at(i);
+            if let Some((toi, normal)) = probe(x, z)
+                && best.is_none_or(|b| toi < b.1)
+            {
+                best = Some((i, toi, normal));
+            }
+        }
+        best
+    };
+    let (nz, nx) = (
+        (length / TOUCH_STEP_M).round() as usize,
+        (2.0 * half_w / TOUCH_STEP_M).round() as usize,
+    );
+    let z_at = |i: usize| -length * i as f32 / nz as f32;
+    let x_at = |i: usize| -half_w + 2.0 * half_w * i as f32 / nx as f32;
+    let mut x = start.point.x;
+    let mut z = start.point.z;
+    let mut found = None;
+    for _ in 0..2 {
+        let Some((iz, _, _)) = search(nz, &|i| (x, z_at(i))) else {
+            break;
+        };
+        z = z_at(iz);
+        let Some((ix, toi, normal)) = search(nx, &|i| (x_at(i), z)) else {
+            break;
+        };
+        x = x_at(ix);
+        found = Some((toi, normal));
+    }
+    let Some((toi, normal_o)) = found else {
+        return *start;
+    };
+    let point = Point3::new(x, side * (0.5 * opening_m + RAY_BACKOFF_M), z) + dir_g * toi;
+    let mut normal = gripper_to_object.inverse_transform_vector(&normal_o);
+    let inside_length = z < -0.5 * TOUCH_STEP_M && z > -length + 0.5 * TOUCH_STEP_M;
+    if inside_length && let Some(flat) = Vector3::new(normal.x, normal.y, 0.0).try_normalize(0.1) {
+        normal = flat;
+    }
+    Hit {
+        distance_m: (toi - RAY_BACKOFF_M).max(0.0),
+        point,
+        normal,
+    }
 }
 
 /// The held decision for the object both pads reach.
@@ -431,19 +521,35 @@ fn evaluate(
     params: &ContactParams,
 ) -> Result<(Grasp, Isometry3<f32>), GraspFailure> {
     let [scan1, scan2] = scans;
-    let (Some(d1), Some(d2)) = (scan1.nearest(), scan2.nearest()) else {
+    let gripper_to_object = body.pose.inverse() * gripper_pose;
+    let touch = |scan: &FingerScan, side: f32| {
+        let start = scan
+            .hits
+            .iter()
+            .min_by(|a, b| a.distance_m.total_cmp(&b.distance_m))?;
+        Some(first_touch(
+            body,
+            &gripper_to_object,
+            side,
+            opening_m,
+            model,
+            start,
+        ))
+    };
+    let (Some(t1), Some(t2)) = (touch(&scan1, 1.0), touch(&scan2, -1.0)) else {
         return Err(GraspFailure::NoObjectBetweenFingers);
     };
+    let (d1, d2) = (t1.distance_m, t2.distance_m);
     let width_m = (opening_m - d1 - d2).max(0.0);
     // Finger 1 touches at y = o/2 − d1 and ends at +w/2: the object moves by (d1 − d2)/2.
     let pushed_m = 0.5 * (d1 - d2);
     let push = Translation3::new(0.0, pushed_m, 0.0);
 
     let limit_deg = params.friction_cone_deg();
-    let contact = |scan: &FingerScan, nearest: f32, finger: u8| {
+    let contact = |scan: &FingerScan, first: &Hit, finger: u8| {
         // Finger 1 sits at +y and pushes along −y: the surface it can push on faces +y.
         let side = if finger == 1 { 1.0 } else { -1.0 };
-        let p = patch(scan, nearest, params).ok_or(GraspFailure::NoObjectBetweenFingers)?;
+        let p = patch(scan, first, params);
         let facing = Vector3::new(0.0, side, 0.0);
         let angle_deg = p.normal.dot(&facing).clamp(-1.0, 1.0).acos().to_degrees();
         if angle_deg > limit_deg {
@@ -467,8 +573,8 @@ fn evaluate(
             torsion_radius_m: p.torsion_radius_m,
         })
     };
-    let c1 = contact(&scan1, d1, 1)?;
-    let c2 = contact(&scan2, d2, 2)?;
+    let c1 = contact(&scan1, &t1, 1)?;
+    let c2 = contact(&scan2, &t2, 2)?;
 
     let object_pose = gripper_pose * push * gripper_pose.inverse() * body.pose;
     let weight_n = body.mass_kg * params.gravity_m_s2;

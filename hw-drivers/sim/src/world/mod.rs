@@ -44,7 +44,10 @@
 //! touch there. Rays run across the whole gap because the jaws move together: the first pad
 //! to touch pushes the object until the second touches ([`Grasp::pushed_m`]); the object
 //! ends centred between the pads at the opening `o − d1 − d2` ([`Grasp::width_m`]), `d1`,
-//! `d2` the two fingers' nearest hits. Of several objects, the one whose two contacts are
+//! `d2` the two fingers' first touches. A finger's first touch is searched between the
+//! samples too, in 0.5 mm steps along the pad's length through the nearest hit's column,
+//! then across the pad at that height, twice: a feature narrower than the 5 mm between rows,
+//! such as a can's rolled rim, is otherwise met on its flank. Of several objects, the one whose two contacts are
 //! reached at the widest opening is clamped first. The hits within [`CONTACT_BAND_M`] (1 mm
 //! of pad compliance) of a finger's nearest hit form its contact patch: a face under the pad
 //! gives a patch over the whole overlap; an edge, a corner or a curved surface a small one.
@@ -57,10 +60,15 @@
 //!    [`FingerInsideObject`](GraspFailure::FingerInsideObject)).
 //! 2. Something is between the pads ([`NoObjectBetweenFingers`](GraspFailure::NoObjectBetweenFingers)),
 //!    and both pads touch it ([`FingerMissing`](GraspFailure::FingerMissing)).
-//! 3. Friction cone, per finger: the surface normal at the first hit (out of the object) is
-//!    within `atan(μ)` of the reversed push direction of that finger
+//! 3. Friction cone, per finger: the surface normal at the first touch (out of the object)
+//!    is within `atan(μ)` of the reversed push direction of that finger
 //!    ([`OutsideFrictionCone`](GraspFailure::OutsideFrictionCone)). A box gripped across two
-//!    vertical edges has normals 45° off: refused (26.6° for μ = 0.5).
+//!    vertical edges has normals 45° off: refused (26.6° for μ = 0.5). Where the first touch
+//!    lies strictly inside the pad's length, the surface is tangent to the pad there or a
+//!    ridge across it (a rim), and the push meets it with no component along the pad: the
+//!    normal's component along gripper z is dropped. A surface that widens towards the
+//!    fingertips (a cone, a sphere above its equator) is touched by the tip row and keeps
+//!    its tilt.
 //! 4. Slip: the weight component in the pad planes, `m·g·sin θ` (θ between the grip axis
 //!    and the vertical), is at most the pads' friction `2·μ·F`. The grip axis is the closing
 //!    axis (the pads push along it) through the midpoint of the two patch centres
