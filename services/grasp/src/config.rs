@@ -246,6 +246,18 @@ pub struct ImprovedParams {
     /// 79.5 → 80.5, 77.3 → 78.7 %; the 6.6 cm can 86 → 94, 88 → 90, 94 → 96, 80 → 84 %,
     /// the soup can 42 → 44, 42 → 46, 34 → 42, 22 → 30 %).
     pub tight_clearance_weight: f32,
+    /// How far the grasped segment should rise above the jaw tips (m), the jaws' grip on it.
+    /// The tips are placed below the object's top (`depth_fractions`), but a segment that
+    /// tops out lower (the bunny's shorter ear, 11 mm above the tips where the taller one
+    /// rises 20 mm) is held by its rounded top only, and the pads' tip row meets it where it
+    /// narrows. Default 0.015, half the jaw.
+    pub min_grip_depth_m: f32,
+    /// Rank penalty per metre the segment rises less than `min_grip_depth_m` above the tips
+    /// (m/m). Default 1 (`grasp-eval`, 50 poses × 11 objects, side by side with 0 on seeds
+    /// 1–5: 84.0 → 85.8, 85.3 → 85.5, 84.2 → 84.4, 82.7 → 82.9, 83.8 → 84.4 %; the bunny
+    /// 62 → 72, 66 → 62, 66 → 72, 56 → 62, 64 → 64 %. Weight 2, a 20 mm depth, or refusing
+    /// segments under 10–12 mm instead did less on seed 1: 84.4–84.7 %).
+    pub grip_depth_weight: f32,
     /// When the footprint search finds no candidate, take the thesis method's (2.2.2–2.2.4),
     /// checked the same way. Default true (`grasp-eval`, 50 poses: the mustard bottle 14 %
     /// without, the thesis method alone 46 %).
@@ -266,6 +278,8 @@ impl Default for ImprovedParams {
             max_lever_arm_m: 0.04,
             angle_weight_m_per_rad: 0.02,
             tight_clearance_weight: 10.0,
+            min_grip_depth_m: 0.015,
+            grip_depth_weight: 1.0,
             thesis_fallback: true,
         }
     }
@@ -351,6 +365,8 @@ impl Validate for GraspConfig {
             }
             v.in_range("shallow_penalty", i.shallow_penalty, 0.0, 100.0);
             v.in_range("max_lever_arm_m", i.max_lever_arm_m, 0.0, 1.0);
+            v.in_range("min_grip_depth_m", i.min_grip_depth_m, 0.0, 0.2);
+            v.in_range("grip_depth_weight", i.grip_depth_weight, 0.0, 100.0);
             v.in_range(
                 "angle_weight_m_per_rad",
                 i.angle_weight_m_per_rad,

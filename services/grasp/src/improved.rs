@@ -25,8 +25,10 @@
 //!    the weight would turn the object out of the jaws (fig. 2.8), and far from the centre
 //!    an outline is often an occlusion boundary, not the object's side.
 //! 6. Candidates are ranked by the lever arm of the footprint's centroid about the closing
-//!    line (the thesis' lever argument, fig. 2.8), a quarter of the offset along it, and the
-//!    contact angles.
+//!    line (the thesis' lever argument, fig. 2.8), a quarter of the offset along it, the
+//!    contact angles, a clearance under 3 mm a side, and a grip shallower than
+//!    `min_grip_depth_m` (the thesis' Φ_g of eq. 2.8 measured from the top of the segment
+//!    held, not of the whole object).
 
 use std::collections::HashMap;
 use std::f32::consts::PI;
@@ -296,6 +298,8 @@ fn search_levels(
                             + params.angle_weight_m_per_rad * (c.angles[0] + c.angles[1])
                             + params.tight_clearance_weight
                                 * (COMFORTABLE_CLEARANCE_M - c.clearance()).max(0.0)
+                            + params.grip_depth_weight
+                                * (params.min_grip_depth_m - c.grip_depth).max(0.0)
                             + level.penalty,
                     });
                 }
@@ -427,6 +431,8 @@ fn segments(strip: &[(f32, f32, f32)], gap_min: f32, floor: &[(f32, f32)]) -> Ve
 }
 
 struct SegmentCandidate {
+    /// Height of the segment's top above the jaw tips (m).
+    grip_depth: f32,
     lo: f32,
     hi: f32,
     opening: f32,
@@ -487,7 +493,11 @@ fn segment_candidate(
     if angles.iter().any(|a| *a > max_angle) {
         return None;
     }
+    // How much of the segment the jaws hold: its top above the tips.
+    let tip_z = jaw_mid_z - 0.5 * gripper.finger_length_m;
+    let top = seg.iter().map(|p| p.2).fold(f32::NEG_INFINITY, f32::max);
     Some(SegmentCandidate {
+        grip_depth: top - tip_z,
         lo,
         hi,
         opening,
@@ -913,5 +923,69 @@ mod tests {
         assert!(roomy.grasp.tcp.y >= 0.1 + 0.008, "{roomy:?}");
         assert!((roomy.width_m - 0.058).abs() < 0.002, "{roomy:?}");
         assert!(roomy.grasp.opening_m() - roomy.width_m >= 2.0 * COMFORTABLE_CLEARANCE_M);
+    }
+
+    /// Two posts 20 mm across (x) and 40 mm long (y), 80 mm apart on a low plinth, their tops
+    /// at 100 mm (x = 0.74) and 88 mm (x = 0.66) above the table at 0.5: a tall ear and a
+    /// short one.
+    fn two_posts() -> Vec<Point3<f32>> {
+        let mut pts = Vec::new();
+        for (cx, top) in [(0.66, 0.588), (0.74, 0.6)] {
+            for i in 0..=10 {
+                let x = cx - 0.01 + i as f32 * 0.002;
+                for j in 0..=20 {
+                    pts.push(Point3::new(x, -0.02 + j as f32 * 0.002, top));
+                }
+                let mut z = 0.52;
+                while z < top {
+                    pts.push(Point3::new(x, -0.02, z));
+                    z += 0.002;
+                }
+            }
+        }
+        // The plinth's top between and around them, seen below the jaw tips.
+        for i in 0..=60 {
+            for j in -10..=10 {
+                pts.push(Point3::new(0.64 + i as f32 * 0.002, j as f32 * 0.002, 0.52));
+            }
+        }
+        pts
+    }
+
+    #[test]
+    fn the_part_that_rises_further_above_the_tips_is_held_rather_than_a_lower_one() {
+        let search = |weight: f32| {
+            let params = ImprovedParams {
+                grip_depth_weight: weight,
+                ..ImprovedParams::default()
+            };
+            let s = footprint_search(
+                &two_posts(),
+                0.6,
+                0.5,
+                0.005,
+                &GripperGeometry::default(),
+                &params,
+            );
+            let best_on = |short: bool| {
+                *s.candidates
+                    .iter()
+                    .find(|c| (c.grasp.tcp.x < 0.7) == short)
+                    .expect("a candidate on each post")
+            };
+            (s.candidates[0], best_on(true), best_on(false))
+        };
+        // The tips 22.5 mm under the tall post's top: the short one rises 10.5 mm above
+        // them, 4.5 mm less than min_grip_depth_m. Without the penalty the two grasps rank
+        // within a millimetre (the footprint's centroid, by 3 mm cells, is not quite midway).
+        let (_, short0, tall0) = search(0.0);
+        assert!(
+            (short0.rank - tall0.rank).abs() < 0.001,
+            "{short0:?} {tall0:?}"
+        );
+        let (best, short1, tall1) = search(1.0);
+        assert!(best.grasp.tcp.x > 0.7, "the tall post: {best:?}");
+        let raised = (short1.rank - tall1.rank) - (short0.rank - tall0.rank);
+        assert!((raised - 0.0045).abs() < 2e-4, "{raised}");
     }
 }
