@@ -47,10 +47,11 @@
 //! `d2` the two fingers' first touches. A finger's first touch is searched between the
 //! samples too, in 0.5 mm steps along the pad's length through the nearest hit's column,
 //! then across the pad at that height, twice: a feature narrower than the 5 mm between rows,
-//! such as a can's rolled rim, is otherwise met on its flank. Of several objects, the one whose two contacts are
-//! reached at the widest opening is clamped first. The hits within [`CONTACT_BAND_M`] (1 mm
-//! of pad compliance) of a finger's nearest hit form its contact patch: a face under the pad
-//! gives a patch over the whole overlap; an edge, a corner or a curved surface a small one.
+//! such as a can's rolled rim, is otherwise met on its flank. Of several objects, the one
+//! whose two contacts are reached at the widest opening is clamped first. The first touch and
+//! the hits within [`CONTACT_BAND_M`] (1 mm of pad compliance) of it form a finger's contact
+//! patch: a face under the pad gives a patch over the whole overlap; an edge, a corner or a
+//! curved surface a small one.
 //!
 //! **Held?** All of these must hold, checked in this order; the first that does not is the
 //! [`GraspFailure`], with its numbers:
