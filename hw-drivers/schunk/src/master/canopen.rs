@@ -292,6 +292,11 @@ pub struct NodeStatus {
     /// Whether [`CanOpenMaster::enable`] brought it to operation enabled and nothing has
     /// cancelled that since.
     pub enabled: bool,
+    /// Whether the master stopped it (emergency stop, NMT stop) and has not started, reset
+    /// or sent it to pre-operational since. While set, SDO and set-points are refused
+    /// whatever its heartbeats say: a heartbeat the node sent before the stop reached it
+    /// must not undo the stop.
+    pub stop_latched: bool,
     tpdo1_at: Option<Instant>,
     tpdo2_at: Option<Instant>,
     last_setpoint: i32,
@@ -310,6 +315,7 @@ impl NodeStatus {
             velocity: None,
             fault: None,
             enabled: false,
+            stop_latched: false,
             tpdo1_at: None,
             tpdo2_at: None,
             last_setpoint: 0,
@@ -613,6 +619,16 @@ impl<'a> CanOpenMaster<'a> {
             .ok_or(MasterError::UnknownNode { node })
     }
 
+    /// [`MasterError::NotOperational`] if `node` is NMT stopped, by its heartbeat or by the
+    /// master's latched stop.
+    fn check_operational(&self, node: NodeId) -> Result<&NodeStatus, MasterError> {
+        let st = self.status(node)?;
+        if st.stop_latched || st.nmt == Some(NmtState::Stopped) {
+            return Err(MasterError::NotOperational { node });
+        }
+        Ok(st)
+    }
+
     fn status_mut(&mut self, node: NodeId) -> Result<&mut NodeStatus, MasterError> {
         self.nodes
             .get_mut(&node)
@@ -633,10 +649,20 @@ impl<'a> CanOpenMaster<'a> {
                 continue;
             }
             match command {
-                NmtCommand::Start => st.nmt = Some(NmtState::Operational),
-                NmtCommand::Stop => st.nmt = Some(NmtState::Stopped),
-                NmtCommand::EnterPreOperational => st.nmt = Some(NmtState::PreOperational),
+                NmtCommand::Start => {
+                    st.nmt = Some(NmtState::Operational);
+                    st.stop_latched = false;
+                }
+                NmtCommand::Stop => {
+                    st.nmt = Some(NmtState::Stopped);
+                    st.stop_latched = true;
+                }
+                NmtCommand::EnterPreOperational => {
+                    st.nmt = Some(NmtState::PreOperational);
+                    st.stop_latched = false;
+                }
                 NmtCommand::ResetNode | NmtCommand::ResetCommunication => {
+                    st.stop_latched = false;
                     if command == NmtCommand::ResetNode {
                         st.enabled = false;
                         st.fault = None;
@@ -707,9 +733,7 @@ impl<'a> CanOpenMaster<'a> {
         addr: ObjectAddr,
         job: SdoJob<'_>,
     ) -> Result<Vec<u8>, MasterError> {
-        if self.status(node)?.nmt == Some(NmtState::Stopped) {
-            return Err(MasterError::NotOperational { node });
-        }
+        self.check_operational(node)?;
         let mut attempt = 0;
         loop {
             match self.sdo_once(node, addr, job) {
@@ -873,9 +897,7 @@ impl<'a> CanOpenMaster<'a> {
     /// A drive in fault is not reset behind the operator's back: that is
     /// [`MasterError::DriveFault`]; call [`CanOpenMaster::fault_reset`] first.
     pub fn enable(&mut self, node: NodeId) -> Result<(), MasterError> {
-        if self.status(node)?.nmt == Some(NmtState::Stopped) {
-            return Err(MasterError::NotOperational { node });
-        }
+        self.check_operational(node)?;
         let deadline = Instant::now()
             .checked_add(self.config.state_timeout)
             .unwrap_or_else(Instant::now);
@@ -957,9 +979,7 @@ impl<'a> CanOpenMaster<'a> {
     /// drive to leave fault and clears bit 7 again. A drive that is not in fault is left as it
     /// is. The drive ends in switch on disabled: call [`CanOpenMaster::enable`] to move again.
     pub fn fault_reset(&mut self, node: NodeId) -> Result<(), MasterError> {
-        if self.status(node)?.nmt == Some(NmtState::Stopped) {
-            return Err(MasterError::NotOperational { node });
-        }
+        self.check_operational(node)?;
         let deadline = Instant::now()
             .checked_add(self.config.state_timeout)
             .unwrap_or_else(Instant::now);
@@ -1009,10 +1029,7 @@ impl<'a> CanOpenMaster<'a> {
     pub fn sync_cycle(&mut self, setpoints: &[(NodeId, f64)]) -> Result<CycleReport, MasterError> {
         let mut rpdos = Vec::with_capacity(setpoints.len());
         for &(node, value) in setpoints {
-            let st = self.status(node)?;
-            if st.nmt == Some(NmtState::Stopped) {
-                return Err(MasterError::NotOperational { node });
-            }
+            let st = self.check_operational(node)?;
             if let Some(code) = st.fault {
                 return Err(MasterError::DriveFault { node, code });
             }
@@ -1118,8 +1135,10 @@ impl<'a> CanOpenMaster<'a> {
     /// Emergency stop: an RPDO1 with the quick stop controlword 0x0002 to every node (CiA 402
     /// transition 11: the drives stop at once), then NMT stop to all (node 0), so that nothing
     /// moves whatever comes later. Every frame is tried even if one fails; the first failure is
-    /// returned. Every node is marked not enabled: set-points are refused until it is NMT
-    /// started and enabled again.
+    /// returned. Every node is marked not enabled and its stop latched
+    /// ([`NodeStatus::stop_latched`]): set-points are refused until it is NMT started and
+    /// enabled again, even if a heartbeat sent before the stop still says operational. The
+    /// frames are sent at once, without first taking in what is queued.
     pub fn emergency_stop(&mut self) -> Result<(), MasterError> {
         let mut first_err = None;
         let quick_stop: Vec<(NodeId, i32)> = self
@@ -1147,6 +1166,7 @@ impl<'a> CanOpenMaster<'a> {
         for st in self.nodes.values_mut() {
             st.enabled = false;
             st.nmt = Some(NmtState::Stopped);
+            st.stop_latched = true;
         }
         first_err.map_or(Ok(()), Err)
     }
@@ -1311,6 +1331,65 @@ mod tests {
         assert_eq!(ids.len(), 9, "{ids:?}");
         assert_eq!(ids[0], (0x203, vec![0x02, 0, 0, 0, 0, 0]));
         assert_eq!(ids[8], (0x000, vec![0x02, 0x00]));
+    }
+
+    #[test]
+    fn a_heartbeat_sent_before_the_emergency_stop_does_not_undo_it() {
+        use crate::canopen::heartbeat::Heartbeat;
+        let bus = MemoryBus::new("mem");
+        let ep = bus.endpoint();
+        let node = bus.endpoint();
+        let mut m = CanOpenMaster::new(&ep, MasterConfig::new([(n(3), DeviceUnits::Millidegree)]));
+        let operational = Heartbeat {
+            node: n(3),
+            state: NmtState::Operational,
+        }
+        .to_frame();
+        node.send(&operational).unwrap();
+        m.poll(Duration::ZERO).unwrap();
+        assert_eq!(
+            m.node_status(n(3)).unwrap().nmt,
+            Some(NmtState::Operational)
+        );
+
+        m.emergency_stop().unwrap();
+        // The node's heartbeat crossed the NMT stop on the bus: it still says operational.
+        node.send(&operational).unwrap();
+        m.poll(Duration::from_millis(5)).unwrap();
+        let st = m.node_status(n(3)).unwrap();
+        assert_eq!(
+            st.nmt,
+            Some(NmtState::Operational),
+            "the heartbeat is taken in"
+        );
+        assert!(st.stop_latched && !st.enabled);
+        for e in [
+            m.sync_cycle(&[(n(3), 0.0)]).map(|_| ()),
+            m.enable(n(3)),
+            m.fault_reset(n(3)),
+            m.read_u16(n(3), objects::STATUSWORD).map(|_| ()),
+        ] {
+            assert!(
+                matches!(e, Err(MasterError::NotOperational { node }) if node == n(3)),
+                "{e:?}"
+            );
+        }
+
+        // Only an explicit NMT start lifts the latch; the drive must still be enabled again.
+        m.nmt(NmtCommand::Start, NmtTarget::Node(n(3))).unwrap();
+        assert!(!m.node_status(n(3)).unwrap().stop_latched);
+        assert!(matches!(
+            m.sync_cycle(&[(n(3), 0.0)]),
+            Err(MasterError::NotEnabled { .. })
+        ));
+        // A plain NMT stop latches too.
+        m.nmt(NmtCommand::Stop, NmtTarget::All).unwrap();
+        node.send(&operational).unwrap();
+        m.poll(Duration::from_millis(5)).unwrap();
+        assert!(matches!(
+            m.sync_cycle(&[(n(3), 0.0)]),
+            Err(MasterError::NotOperational { .. })
+        ));
     }
 
     #[test]

@@ -474,9 +474,11 @@ fn first_touch(
         }
         best
     };
+    // At least one step each way: a pad under half a step (validated only as positive)
+    // would otherwise divide by zero below.
     let (nz, nx) = (
-        (length / TOUCH_STEP_M).round() as usize,
-        (2.0 * half_w / TOUCH_STEP_M).round() as usize,
+        ((length / TOUCH_STEP_M).round() as usize).max(1),
+        ((2.0 * half_w / TOUCH_STEP_M).round() as usize).max(1),
     );
     let z_at = |i: usize| -length * i as f32 / nz as f32;
     let x_at = |i: usize| -half_w + 2.0 * half_w * i as f32 / nx as f32;
