@@ -363,6 +363,21 @@ fn check_in_world(
             parry3d::query::intersection_test(&part_pose, cuboid, &object_pose, &object.shape)
                 .map_or(true, |i| i.intersecting);
         if hit {
+            if verbose {
+                eprintln!(
+                    "{}: seed {seed}: {}",
+                    object.name,
+                    approach_account(
+                        scene,
+                        g,
+                        part.name(),
+                        &part_pose,
+                        cuboid,
+                        object_pose,
+                        object
+                    )
+                );
+            }
             return Err(format!(
                 "approach_hits_object_{}",
                 part.name().replace(' ', "_")
@@ -403,6 +418,58 @@ fn check_in_world(
         return Err("not_lifted".into());
     }
     Ok(())
+}
+
+/// How a gripper part met the object on the way down, for `--verbose`: how deep it entered,
+/// and for a finger whether it came down on the side of the object the camera sees (its
+/// outline there was measured) or the side away from it (only the top's far edge was seen;
+/// the prism assumption of thesis 2.2.3 fills in the rest), and how far the closing axis
+/// turns from the view.
+fn approach_account(
+    scene: &Scene,
+    g: &grasp::solver::Grasp,
+    part: &str,
+    part_pose: &Pose,
+    cuboid: &parry3d::shape::Cuboid,
+    object_pose: Pose,
+    object: &EvalObject,
+) -> String {
+    let depth = parry3d::query::contact(part_pose, cuboid, &object_pose, &object.shape, 0.0)
+        .ok()
+        .flatten()
+        .map(|c| format!("{:.1} mm", -c.dist * 1000.0))
+        .unwrap_or_else(|| "an unknown depth".into());
+    let mut account = format!("{part} enters the object by {depth} on the approach");
+    let tip = match part {
+        "finger 1" => Some(g.points.tip1),
+        "finger 2" => Some(g.points.tip2),
+        _ => None,
+    };
+    let [cx, cy, _] = scene.camera.translation_m;
+    let tcp = g.points.tcp;
+    let view = Vector3::new(tcp.x - cx as f32, tcp.y - cy as f32, 0.0);
+    let out = tip.map(|t| t - tcp).map(|d| Vector3::new(d.x, d.y, 0.0));
+    if let (Some(out), Some(view)) = (
+        out.and_then(|o| o.try_normalize(1e-6)),
+        view.try_normalize(1e-6),
+    ) {
+        let side = if out.dot(&view) > 0.0 {
+            "away from the camera"
+        } else {
+            "facing the camera"
+        };
+        account += &format!(
+            ", on the object's side {side} (closing axis {:.0}° from the view direction)",
+            out.dot(&view).abs().clamp(0.0, 1.0).acos().to_degrees()
+        );
+    }
+    format!(
+        "{account} (TCP [{:.4}, {:.4}, {:.4}], opening {:.1} mm)",
+        tcp.x,
+        tcp.y,
+        tcp.z,
+        g.opening_m * 1000.0
+    )
 }
 
 fn dump_cloud(

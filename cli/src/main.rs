@@ -308,9 +308,10 @@ enum Cmd {
         /// Write each failed trial's object cloud here (PCD, base frame).
         #[arg(long)]
         dump: Option<PathBuf>,
-        /// Print the world model's account of each failed close (angles, forces); with
-        /// --alternatives, also each failed grasp and the one that would have saved it, in
-        /// the object's frame.
+        /// Print the world model's account of each failed close (angles, forces) and of
+        /// each approach that hit the object (how deep, on the side facing the camera or
+        /// away from it); with --alternatives, also each failed grasp and the one that would
+        /// have saved it, in the object's frame.
         #[arg(long)]
         verbose: bool,
         /// On a failed grasp, try up to N of the solver's next valid candidates in the world

@@ -216,3 +216,51 @@ fn grasp_eval_alternatives_count_what_the_next_candidates_would_have_saved() {
         "{with}"
     );
 }
+
+#[test]
+fn grasp_eval_verbose_says_how_deep_and_on_which_side_a_finger_met_the_object() {
+    let Some(can) = data_file("meshes/ycb_005_tomato_soup_can.obj") else {
+        return;
+    };
+    let o = run_autodidact(&[
+        "grasp-eval",
+        "--objects",
+        can.to_str().unwrap(),
+        "--trials",
+        "6",
+        "--seed",
+        "1",
+        "--verbose",
+        "--json",
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let report: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    let hits: u64 = report["objects"][0]["failures"]
+        .as_object()
+        .unwrap()
+        .iter()
+        .filter(|(k, _)| k.starts_with("approach_hits_object_finger"))
+        .map(|(_, n)| n.as_u64().unwrap())
+        .sum();
+    // The soup can barely fits the 68 mm jaws: at seed 1 a finger comes down on its rim.
+    assert!(hits > 0, "{report}");
+    let stderr = String::from_utf8_lossy(&o.stderr);
+    let accounts: Vec<&str> = stderr
+        .lines()
+        .filter(|l| l.contains(" enters the object by "))
+        .collect();
+    assert_eq!(accounts.len() as u64, hits, "one account per hit: {stderr}");
+    for line in accounts {
+        let depth: f32 = line
+            .split(" enters the object by ")
+            .nth(1)
+            .and_then(|r| r.split(" mm").next())
+            .and_then(|d| d.parse().ok())
+            .unwrap_or_else(|| panic!("a depth in mm: {line}"));
+        assert!(depth > 0.0 && depth < 50.0, "{line}");
+        assert!(
+            line.contains("side away from the camera") || line.contains("side facing the camera"),
+            "{line}"
+        );
+    }
+}
