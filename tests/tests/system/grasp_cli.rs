@@ -164,24 +164,36 @@ fn grasp_eval_reports_rates_and_reasons_in_json() {
     assert!(String::from_utf8_lossy(&o.stderr).contains("/nonexistent.obj"));
 }
 
+/// `grasp-eval --json` of 6 soup-can trials at seed 1, and `extra`: the soup can barely fits
+/// the 68 mm jaws, so some of them fail.
+fn soup_can_eval(can: &Path, extra: &[&str]) -> std::process::Output {
+    let mut args = vec![
+        "grasp-eval",
+        "--objects",
+        can.to_str().unwrap(),
+        "--trials",
+        "6",
+        "--seed",
+        "1",
+        "--json",
+    ];
+    args.extend_from_slice(extra);
+    let o = run_autodidact(&args);
+    assert!(
+        o.status.success(),
+        "{args:?}: {}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    o
+}
+
 #[test]
 fn grasp_eval_alternatives_count_what_the_next_candidates_would_have_saved() {
     let Some(can) = data_file("meshes/ycb_005_tomato_soup_can.obj") else {
         return;
     };
-    let run = |extra: &[&str]| {
-        let mut args = vec![
-            "grasp-eval",
-            "--objects",
-            can.to_str().unwrap(),
-            "--trials",
-            "6",
-            "--seed",
-            "1",
-            "--json",
-        ];
-        args.extend_from_slice(extra);
-        autodidact_json(&args)
+    let run = |extra: &[&str]| -> serde_json::Value {
+        serde_json::from_slice(&soup_can_eval(&can, extra).stdout).unwrap()
     };
     let plain = run(&[]);
     let with = run(&["--alternatives", "50"]);
@@ -222,18 +234,7 @@ fn grasp_eval_verbose_says_how_deep_and_on_which_side_a_finger_met_the_object() 
     let Some(can) = data_file("meshes/ycb_005_tomato_soup_can.obj") else {
         return;
     };
-    let o = run_autodidact(&[
-        "grasp-eval",
-        "--objects",
-        can.to_str().unwrap(),
-        "--trials",
-        "6",
-        "--seed",
-        "1",
-        "--verbose",
-        "--json",
-    ]);
-    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let o = soup_can_eval(&can, &["--verbose"]);
     let report: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
     let hits: u64 = report["objects"][0]["failures"]
         .as_object()
