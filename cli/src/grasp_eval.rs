@@ -20,7 +20,7 @@ use std::collections::BTreeMap;
 use std::path::Path;
 
 use grasp::config::GraspConfig;
-use grasp::gripper_collision::GripperBody;
+use grasp::gripper_collision::{GripperBody, Part};
 use grasp::solver::{GraspRequest, GraspSolver};
 use nalgebra::{Isometry3, Point3, Translation3, UnitQuaternion, Vector3};
 use parry3d::math::{Pose, Vector as GlamVec};
@@ -367,15 +367,7 @@ fn check_in_world(
                 eprintln!(
                     "{}: seed {seed}: {}",
                     object.name,
-                    approach_account(
-                        scene,
-                        g,
-                        part.name(),
-                        &part_pose,
-                        cuboid,
-                        object_pose,
-                        object
-                    )
+                    approach_account(scene, g, part, &part_pose, cuboid, object_pose, object)
                 );
             }
             return Err(format!(
@@ -428,7 +420,7 @@ fn check_in_world(
 fn approach_account(
     scene: &Scene,
     g: &grasp::solver::Grasp,
-    part: &str,
+    part: Part,
     part_pose: &Pose,
     cuboid: &parry3d::shape::Cuboid,
     object_pose: Pose,
@@ -439,11 +431,14 @@ fn approach_account(
         .flatten()
         .map(|c| format!("{:.1} mm", -c.dist * 1000.0))
         .unwrap_or_else(|| "an unknown depth".into());
-    let mut account = format!("{part} enters the object by {depth} on the approach");
+    let mut account = format!(
+        "{} enters the object by {depth} on the approach",
+        part.name()
+    );
     let tip = match part {
-        "finger 1" => Some(g.points.tip1),
-        "finger 2" => Some(g.points.tip2),
-        _ => None,
+        Part::Finger1 => Some(g.points.tip1),
+        Part::Finger2 => Some(g.points.tip2),
+        Part::Palm => None,
     };
     let [cx, cy, _] = scene.camera.translation_m;
     let tcp = g.points.tcp;
