@@ -367,7 +367,7 @@ fn check_in_world(
                 eprintln!(
                     "{}: seed {seed}: {}",
                     object.name,
-                    approach_account(scene, g, part, &part_pose, cuboid, object_pose, object)
+                    approach_account(object, g, part, &part_pose, cuboid, object_pose)
                 );
             }
             return Err(format!(
@@ -418,13 +418,12 @@ fn check_in_world(
 /// the prism assumption of thesis 2.2.3 fills in the rest), and how far the closing axis
 /// turns from the view.
 fn approach_account(
-    scene: &Scene,
+    object: &EvalObject,
     g: &grasp::solver::Grasp,
     part: Part,
     part_pose: &Pose,
     cuboid: &parry3d::shape::Cuboid,
     object_pose: Pose,
-    object: &EvalObject,
 ) -> String {
     let depth = parry3d::query::contact(part_pose, cuboid, &object_pose, &object.shape, 0.0)
         .ok()
@@ -440,7 +439,7 @@ fn approach_account(
         Part::Finger2 => Some(g.points.tip2),
         Part::Palm => None,
     };
-    let [cx, cy, _] = scene.camera.translation_m;
+    let [cx, cy, _] = object.scene.camera.translation_m;
     let tcp = g.points.tcp;
     let view = Vector3::new(tcp.x - cx as f32, tcp.y - cy as f32, 0.0);
     let out = tip.map(|t| t - tcp).map(|d| Vector3::new(d.x, d.y, 0.0));

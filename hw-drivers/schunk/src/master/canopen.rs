@@ -644,25 +644,23 @@ impl<'a> CanOpenMaster<'a> {
     pub fn nmt(&mut self, command: NmtCommand, target: NmtTarget) -> Result<(), MasterError> {
         self.poll(Duration::ZERO)?;
         self.send(&NmtFrame { command, target }.to_frame())?;
+        self.record_nmt(command, target);
+        Ok(())
+    }
+
+    /// Records what NMT `command` to `target` leaves the nodes in; a stop is latched
+    /// ([`NodeStatus::stop_latched`]) until any other command.
+    fn record_nmt(&mut self, command: NmtCommand, target: NmtTarget) {
         for (n, st) in &mut self.nodes {
             if !target.includes(*n) {
                 continue;
             }
+            st.stop_latched = command == NmtCommand::Stop;
             match command {
-                NmtCommand::Start => {
-                    st.nmt = Some(NmtState::Operational);
-                    st.stop_latched = false;
-                }
-                NmtCommand::Stop => {
-                    st.nmt = Some(NmtState::Stopped);
-                    st.stop_latched = true;
-                }
-                NmtCommand::EnterPreOperational => {
-                    st.nmt = Some(NmtState::PreOperational);
-                    st.stop_latched = false;
-                }
+                NmtCommand::Start => st.nmt = Some(NmtState::Operational),
+                NmtCommand::Stop => st.nmt = Some(NmtState::Stopped),
+                NmtCommand::EnterPreOperational => st.nmt = Some(NmtState::PreOperational),
                 NmtCommand::ResetNode | NmtCommand::ResetCommunication => {
-                    st.stop_latched = false;
                     if command == NmtCommand::ResetNode {
                         st.enabled = false;
                         st.fault = None;
@@ -674,7 +672,6 @@ impl<'a> CanOpenMaster<'a> {
                 }
             }
         }
-        Ok(())
     }
 
     /// Waits until every node of `nodes` has sent its boot-up (since the master started, or
@@ -1163,10 +1160,9 @@ impl<'a> CanOpenMaster<'a> {
         if let Err(e) = self.send(&stop.to_frame()) {
             first_err.get_or_insert(e);
         }
+        self.record_nmt(stop.command, stop.target);
         for st in self.nodes.values_mut() {
             st.enabled = false;
-            st.nmt = Some(NmtState::Stopped);
-            st.stop_latched = true;
         }
         first_err.map_or(Ok(()), Err)
     }
