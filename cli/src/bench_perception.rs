@@ -64,13 +64,14 @@ pub struct PerceptionBench {
 
 type StageTime = fn(&StageTimes) -> f64;
 
-const STAGES: [(&str, StageTime); 9] = [
+const STAGES: [(&str, StageTime); 10] = [
     ("up (table frame)", |t| t.up_ms),
     ("downsample", |t| t.downsample_ms),
     ("outliers", |t| t.outliers_ms),
     ("smoothing", |t| t.smoothing_ms),
     ("plane", |t| t.plane_ms),
     ("clusters", |t| t.clusters_ms),
+    ("splits (ours only)", |t| t.splits_ms),
     ("tracking", |t| t.tracking_ms),
     ("full resolution", |t| t.full_resolution_ms),
     ("total", |t| t.total_ms),

@@ -85,7 +85,10 @@ pub struct StageTimes {
     pub outliers_ms: f64,
     pub smoothing_ms: f64,
     pub plane_ms: f64,
+    /// Euclidean clustering (what PCL's cluster extraction does).
     pub clusters_ms: f64,
+    /// The splits of touching objects after it (side by side, stacked): ours only.
+    pub splits_ms: f64,
     pub tracking_ms: f64,
     pub full_resolution_ms: f64,
     pub total_ms: f64,
@@ -469,6 +472,8 @@ impl Perception {
             &mut self.cluster_scratch,
             &mut self.clusters,
         );
+        times.clusters_ms = ms(t);
+        let t = Instant::now();
         // Side by side first: a lower neighbour's top face would otherwise pass for the
         // support of a stack and cut the taller one at its height.
         let viewpoint = match input.frame {
@@ -509,7 +514,7 @@ impl Perception {
             points: c.raw_points,
             voxels: c.members.len(),
         }));
-        times.clusters_ms = ms(t);
+        times.splits_ms = ms(t);
         times.total_ms = ms(start);
         out.table = Some(table);
         out.working_to_input = working_to_input;

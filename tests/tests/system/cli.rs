@@ -335,6 +335,7 @@ fn segment_labels_every_point_of_a_sensor_pcd_and_reports_objects_and_stage_time
         "smoothing_ms",
         "plane_ms",
         "clusters_ms",
+        "splits_ms",
         "total_ms",
     ] {
         assert!(v["times_ms"][stage].as_f64().unwrap() >= 0.0, "{stage}");
