@@ -543,7 +543,7 @@ impl Perception {
             max: [half, half, depth],
         };
         let coarse_leaf = (2.0 * self.config.voxel_grid.leaf_m).max(0.015);
-        self.coarse.build(raw, bounds, coarse_leaf, |_, _| true)?;
+        self.coarse.build(raw, bounds, coarse_leaf)?;
         self.candidates.clear();
         self.candidates
             .extend((0..self.coarse.len()).map(|i| self.coarse.position(i)));
@@ -669,6 +669,9 @@ impl Perception {
     }
 
     /// The pixels of `window` in the working frame, binned into the grid over `bounds`.
+    /// Camera-frame input is moved into the working frame in the same pass, each pixel kept
+    /// in `self.work` (frame-sized; pixels outside the window are not written and not read)
+    /// for the steps that go back to the raw frame.
     fn downsample_over(
         &mut self,
         input: &FrameInput<'_>,
@@ -676,33 +679,12 @@ impl Perception {
         window: PixelWindow,
         bounds: Aabb,
     ) -> Result<(), PerceptionError> {
-        self.transform_to_working(input, working_to_input, &window);
-        let source: &[PointXYZRGB] = if input.frame == InputFrame::Base {
-            input.points
-        } else {
-            &self.work
-        };
-        self.grid.build_window(
-            source,
-            input.width as usize,
-            window,
-            bounds,
-            self.config.voxel_grid.leaf_m,
-            |_, _| true,
-        )?;
-        Ok(())
-    }
-
-    /// Camera-frame input: the pixels of `window` into the working frame, in `self.work`
-    /// (frame-sized; pixels outside the window are not written and not read).
-    fn transform_to_working(
-        &mut self,
-        input: &FrameInput<'_>,
-        working_to_input: &Isometry3<f32>,
-        window: &PixelWindow,
-    ) {
+        let width = input.width as usize;
+        let leaf = self.config.voxel_grid.leaf_m;
         if input.frame == InputFrame::Base {
-            return;
+            self.grid
+                .build_window(input.points, width, window, bounds, leaf, |_, p| *p)?;
+            return Ok(());
         }
         // As a matrix: a quaternion rotation per point costs twice the multiplications.
         let to_working = working_to_input.inverse();
@@ -712,16 +694,19 @@ impl Perception {
             self.work.clear();
             self.work.resize(input.points.len(), PointXYZRGB::INVALID);
         }
-        for row in window.rows(input.width as usize) {
-            for (w, p) in self.work[row.clone()].iter_mut().zip(&input.points[row]) {
-                *w = if p.is_finite() {
+        let work = &mut self.work;
+        self.grid
+            .build_window(input.points, width, window, bounds, leaf, |i, p| {
+                let w = if p.is_finite() {
                     let q = r * nalgebra::Vector3::new(p.x, p.y, p.z) + t;
                     PointXYZRGB::new(q.x, q.y, q.z, p.rgb)
                 } else {
                     *p
                 };
-            }
-        }
+                work[i] = w;
+                w
+            })?;
+        Ok(())
     }
 
     /// Removes the table (the largest near-horizontal plane, and everything below it) and

@@ -51,8 +51,7 @@ fn bounds() -> Aabb {
 fn the_chain_keeps_the_objects_and_finds_the_table_within_a_millimetre() {
     let frame = frame();
     let mut grid = VoxelGrid::default();
-    grid.build(&frame.cloud.points, bounds(), 0.01, |_, _| true)
-        .unwrap();
+    grid.build(&frame.cloud.points, bounds(), 0.01).unwrap();
     let above = |g: &VoxelGrid| {
         (0..g.len())
             .filter(|&i| g.is_alive(i) && g.position(i).z > TABLE_Z + 0.015)

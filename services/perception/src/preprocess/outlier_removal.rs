@@ -83,14 +83,14 @@
 //! raw.push(PointXYZRGB::new(0.2, 0.2, 0.505, 0));
 //! let bounds = Aabb { min: [0.0; 3], max: [1.0; 3] };
 //! let mut grid = VoxelGrid::default();
-//! grid.build(&raw, bounds, 0.01, |_, _| true).unwrap();
+//! grid.build(&raw, bounds, 0.01).unwrap();
 //! let lone = grid.voxel_of_raw(1600).unwrap();
 //! let mut scratch = OutlierScratch::default();
 //! let removed = radius_outlier_removal(&mut grid, &RadiusOutlierParams::default(), &mut scratch);
 //! assert_eq!(removed, 1);
 //! assert!(!grid.is_alive(lone));
 //!
-//! grid.build(&raw, bounds, 0.01, |_, _| true).unwrap();
+//! grid.build(&raw, bounds, 0.01).unwrap();
 //! let params = StatisticalOutlierParams { std_mul: 3.0, ..Default::default() };
 //! statistical_outlier_removal(&mut grid, &params, &mut scratch);
 //! assert!(!grid.is_alive(lone));
@@ -461,7 +461,7 @@ mod tests {
 
     fn grid_of(raw: &[PointXYZRGB], leaf_m: f32) -> VoxelGrid {
         let mut g = VoxelGrid::default();
-        g.build(raw, bounds(), leaf_m, |_, _| true).unwrap();
+        g.build(raw, bounds(), leaf_m).unwrap();
         g
     }
 

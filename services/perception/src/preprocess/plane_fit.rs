@@ -740,7 +740,6 @@ mod tests {
                 max: [1.0; 3],
             },
             0.01,
-            |_, _| true,
         )
         .unwrap();
         for i in 0..800 {

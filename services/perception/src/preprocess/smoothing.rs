@@ -71,7 +71,7 @@
 //!     })
 //!     .collect();
 //! let mut grid = VoxelGrid::default();
-//! grid.build(&raw, Aabb { min: [0.0; 3], max: [1.0; 3] }, 0.01, |_, _| true).unwrap();
+//! grid.build(&raw, Aabb { min: [0.0; 3], max: [1.0; 3] }, 0.01).unwrap();
 //! let stats = mls_smoothing(&mut grid, &MlsParams::default(), &mut MlsScratch::default());
 //! assert!(stats.projected > grid.len() * 9 / 10);
 //! ```
@@ -485,7 +485,7 @@ mod tests {
             max: [1.0; 3],
         };
         let mut g = VoxelGrid::default();
-        g.build(raw, bounds, leaf_m, |_, _| true).unwrap();
+        g.build(raw, bounds, leaf_m).unwrap();
         g
     }
 

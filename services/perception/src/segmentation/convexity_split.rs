@@ -530,7 +530,7 @@ mod tests {
             min: [-0.5, -0.5, -0.1],
             max: [0.5, 0.5, 0.5],
         };
-        grid.build(points, bounds, 0.01, |_, _| true).unwrap();
+        grid.build(points, bounds, 0.01).unwrap();
         let mut clusters = Vec::new();
         crate::segmentation::euclidean_clusters::euclidean_clusters(
             &grid,

@@ -171,7 +171,6 @@ mod tests {
                 max: [1.0; 3],
             },
             0.01,
-            |_, _| true,
         )
         .unwrap();
         g

@@ -216,7 +216,6 @@ mod tests {
                 max: [1.0, 0.5, 0.6],
             },
             0.01,
-            |_, _| true,
         )
         .unwrap();
         let mut clusters = Vec::new();
