@@ -182,7 +182,7 @@ pub struct SequenceConfig {
     pub pregrasp_opening_m: f64,
     /// Added to a goal's opening (m), for the approach.
     pub opening_margin_m: f64,
-    /// The widest the jaws open (m): PG70 68 mm between the jaws (hardware reference 2.4).
+    /// The widest the jaws open (m): PG70 69 mm between the jaws (hardware reference 2.4).
     pub max_opening_m: f64,
     /// The jaws closing below this (m) means nothing is between them: the close step fails.
     pub min_grip_width_m: f64,
@@ -203,9 +203,9 @@ impl Default for SequenceConfig {
             lift_height_m: 0.08,
             place_offset_m: 0.005,
             idle_joints: [0.0; ARM_DOF],
-            pregrasp_opening_m: 0.068,
+            pregrasp_opening_m: 0.069,
             opening_margin_m: 0.015,
-            max_opening_m: 0.068,
+            max_opening_m: 0.069,
             min_grip_width_m: 0.002,
             press_offset_m: 0.0007,
             safe_height_m: 0.15,

@@ -429,12 +429,12 @@ mod tests {
             .manipulation(&[0.0; 7], &top_down(1.1, 0.4, 0.6, 0.0), None, 0.05)
             .unwrap_err();
         assert!(matches!(e, Refusal::Unreachable { .. }), "{e}");
-        // Values that travel as f32 (the goal message): the PG70's full 68 mm and n = 2.
+        // Values that travel as f32 (the goal message): the PG70's full 69 mm and n = 2.
         let edge = p.manipulation(
             &[0.0; 7],
             &top_down(0.45, -0.2, 0.56, 0.3),
             Some(f64::from(std::f32::consts::PI)),
-            f64::from(0.068_f32),
+            f64::from(0.069_f32),
         );
         assert!(edge.is_ok(), "{edge:?}");
         // Too wide.

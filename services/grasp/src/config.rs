@@ -140,7 +140,8 @@ impl Default for ThesisParams {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct GripperGeometry {
-    /// Largest jaw distance (m). PG70: 0–69 mm; 0.068 keeps a millimetre off the end stop.
+    /// Largest jaw distance (m). PG70: 0–69 mm, the SMP driver's range (hardware reference
+    /// 2.4), itself a millimetre inside the 70 mm nominal stroke the thesis' grasp width is.
     pub max_opening_m: f32,
     /// Jaw length along the approach axis (m), from the palm to the tip. Default 0.03.
     pub finger_length_m: f32,
@@ -156,7 +157,7 @@ pub struct GripperGeometry {
 impl Default for GripperGeometry {
     fn default() -> Self {
         Self {
-            max_opening_m: 0.068,
+            max_opening_m: 0.069,
             finger_length_m: 0.03,
             finger_width_m: 0.016,
             finger_thickness_m: 0.01,
@@ -210,7 +211,7 @@ pub struct ImprovedParams {
     /// Clearance wanted between each jaw and the object before closing (m). Default 0.01.
     pub clearance_m: f32,
     /// Least clearance accepted when the gripper cannot open wider (m). Default 0.002: the
-    /// jaws' 68 mm hold a 66 mm can only below 3 mm, and the footprint's trimmed edges
+    /// jaws' 68–69 mm hold a 66 mm can only below 3 mm, and the footprint's trimmed edges
     /// already read 1–3 mm wide (`grasp-eval`, 50 poses: 6.6 cm can 58 % at 0.003, 86 % at
     /// 0.002, 74 % at 0.001, where the jaws start to land on the rim).
     pub min_clearance_m: f32,

@@ -881,8 +881,8 @@ mod tests {
         );
     }
 
-    /// A block 80 mm long whose one half is 63.5 mm across (2.25 mm a side in the 68 mm
-    /// jaws) and the other 58 mm: the lines of the narrow half are 1 cm off the centre.
+    /// A block 80 mm long whose one half is 63.5 mm across (2.25 mm a side in jaws opening
+    /// 68 mm) and the other 58 mm: the lines of the narrow half are 1 cm off the centre.
     fn stepped_block() -> Vec<Point3<f32>> {
         let mut pts = Vec::new();
         for i in -27..=27 {
@@ -904,14 +904,12 @@ mod tests {
                 tight_clearance_weight: weight,
                 ..ImprovedParams::default()
             };
-            let s = footprint_search(
-                &stepped_block(),
-                0.62,
-                0.5,
-                0.005,
-                &GripperGeometry::default(),
-                &params,
-            );
+            // 68 mm, so the wide half is tight whatever the PG70's default opening.
+            let gripper = GripperGeometry {
+                max_opening_m: 0.068,
+                ..GripperGeometry::default()
+            };
+            let s = footprint_search(&stepped_block(), 0.62, 0.5, 0.005, &gripper, &params);
             *s.candidates.first().unwrap()
         };
         // Without the penalty: the centred line, on the wide half's 63.5 mm.

@@ -380,7 +380,7 @@ impl GraspSolver {
             let Some(pose) = cand.points.gripper_pose() else {
                 continue;
             };
-            // The thesis' 7 cm grasp width is wider than the PG70's 68 mm: its jaws open as far as
+            // The thesis' 7 cm grasp width is wider than the PG70's 69 mm: its jaws open as far as
             // they go, centred on the same TCP.
             let opening = cand.opening_m.min(c.gripper.max_opening_m);
             if c.evaluation.gripper_check

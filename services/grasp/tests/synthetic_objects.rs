@@ -90,7 +90,7 @@ fn assert_graspable(o: &GraspOutcome, centre: Point3<f32>, tolerance_m: f32) {
         g.points.tcp,
         (d.x * d.x + d.y * d.y).sqrt() * 1000.0
     );
-    assert!(g.opening_m <= 0.068 + 1e-6);
+    assert!(g.opening_m <= 0.069 + 1e-6);
     assert!(g.points.tcp.z > TABLE_Z + 0.005 && g.points.tcp.z < TABLE_Z + 0.2);
     let q = g.pose.rotation;
     assert!((q.norm() - 1.0).abs() < 1e-4);
@@ -404,7 +404,7 @@ fn alternatives_are_further_valid_grasps_after_the_chosen_one() {
                 a.points, chosen.points,
                 "{method:?}: an alternative repeats the choice"
             );
-            assert!(a.opening_m <= 0.068 + 1e-6);
+            assert!(a.opening_m <= 0.069 + 1e-6);
         }
     }
 }

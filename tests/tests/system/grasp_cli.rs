@@ -138,7 +138,7 @@ fn grasp_eval_reports_rates_and_reasons_in_json() {
     assert_eq!(block["trials"], 3);
     assert_eq!(block["successes"], 3, "a 5 cm block is always held: {v}");
     assert_eq!(block["success_rate"], 1.0);
-    // A 12 cm slab never fits the 68 mm gripper; the reason is counted.
+    // A 12 cm slab never fits the 69 mm gripper; the reason is counted.
     let slab = &objects[1];
     assert_eq!(slab["successes"], 0, "{v}");
     let failures = slab["failures"].as_object().unwrap();
@@ -164,13 +164,13 @@ fn grasp_eval_reports_rates_and_reasons_in_json() {
     assert!(String::from_utf8_lossy(&o.stderr).contains("/nonexistent.obj"));
 }
 
-/// `grasp-eval --json` of 6 soup-can trials at seed 1, and `extra`: the soup can barely fits
-/// the 68 mm jaws, so some of them fail.
-fn soup_can_eval(can: &Path, extra: &[&str]) -> std::process::Output {
+/// `grasp-eval --json` of 6 cracker-box trials at seed 1, and `extra`: the box's walls bulge
+/// to 67.5 mm under its top, within a millimetre of the 69 mm jaws, so most of them fail.
+fn cracker_box_eval(box_mesh: &Path, extra: &[&str]) -> std::process::Output {
     let mut args = vec![
         "grasp-eval",
         "--objects",
-        can.to_str().unwrap(),
+        box_mesh.to_str().unwrap(),
         "--trials",
         "6",
         "--seed",
@@ -189,11 +189,11 @@ fn soup_can_eval(can: &Path, extra: &[&str]) -> std::process::Output {
 
 #[test]
 fn grasp_eval_alternatives_count_what_the_next_candidates_would_have_saved() {
-    let Some(can) = data_file("meshes/ycb_005_tomato_soup_can.obj") else {
+    let Some(cracker) = data_file("meshes/ycb_003_cracker_box.obj") else {
         return;
     };
     let run = |extra: &[&str]| -> serde_json::Value {
-        serde_json::from_slice(&soup_can_eval(&can, extra).stdout).unwrap()
+        serde_json::from_slice(&cracker_box_eval(&cracker, extra).stdout).unwrap()
     };
     let plain = run(&[]);
     let with = run(&["--alternatives", "50"]);
@@ -205,7 +205,7 @@ fn grasp_eval_alternatives_count_what_the_next_candidates_would_have_saved() {
     // The rate counts the first grasp only: the flag changes nothing of it.
     assert_eq!(p["successes"], w["successes"], "{plain} {with}");
     assert_eq!(p["failures"], w["failures"], "{plain} {with}");
-    // The soup can barely fits the 68 mm jaws: some of 6 trials fail at seed 1.
+    // The cracker box barely fits the jaws: some of 6 trials fail at seed 1.
     let failed_after_a_grasp: u64 = w["failures"]
         .as_object()
         .unwrap()
@@ -231,10 +231,10 @@ fn grasp_eval_alternatives_count_what_the_next_candidates_would_have_saved() {
 
 #[test]
 fn grasp_eval_verbose_says_how_deep_and_on_which_side_a_finger_met_the_object() {
-    let Some(can) = data_file("meshes/ycb_005_tomato_soup_can.obj") else {
+    let Some(cracker) = data_file("meshes/ycb_003_cracker_box.obj") else {
         return;
     };
-    let o = soup_can_eval(&can, &["--verbose"]);
+    let o = cracker_box_eval(&cracker, &["--verbose"]);
     let report: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
     let hits: u64 = report["objects"][0]["failures"]
         .as_object()
@@ -243,7 +243,7 @@ fn grasp_eval_verbose_says_how_deep_and_on_which_side_a_finger_met_the_object() 
         .filter(|(k, _)| k.starts_with("approach_hits_object_finger"))
         .map(|(_, n)| n.as_u64().unwrap())
         .sum();
-    // The soup can barely fits the 68 mm jaws: at seed 1 a finger comes down on its rim.
+    // At seed 1 a finger comes down on the box's hidden, bulging far wall.
     assert!(hits > 0, "{report}");
     let stderr = String::from_utf8_lossy(&o.stderr);
     let accounts: Vec<&str> = stderr

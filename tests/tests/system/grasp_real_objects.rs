@@ -104,7 +104,7 @@ fn check_scene(file: &str, frame: InputFrame, method: Method) -> Option<(usize, 
                         && t.y < hi.y + 0.01,
                     "{file} #{i}: TCP {t} outside the object's box {lo} … {hi}"
                 );
-                assert!(g.opening_m <= 0.068 + 1e-6 && g.opening_m > 0.0);
+                assert!(g.opening_m <= 0.069 + 1e-6 && g.opening_m > 0.0);
                 assert!(g.points.is_finite() && (0.0..=1.0).contains(&g.quality));
             }
             None => {
@@ -144,7 +144,7 @@ fn mosd_and_haf_objects_get_definite_verdicts_and_grasps_on_the_object() {
         }
         eprintln!("{method:?}: {graspable} of {total} real objects graspable");
         if total > 0 && method == Method::Improved {
-            // Half of these scenes' objects fit a 68 mm gripper somewhere.
+            // Half of these scenes' objects fit a 69 mm gripper somewhere.
             assert!(
                 graspable * 2 >= total,
                 "{method:?}: only {graspable} of {total}"

@@ -54,6 +54,6 @@ mod tests {
         let m = build_modules(&c);
         assert_eq!(m[7].behaviour.protocol(), Protocol::Smp);
         assert_eq!(m[7].behaviour.node(), 10);
-        assert_eq!(m[7].axis.limits.soft_high, 0.068);
+        assert_eq!(m[7].axis.limits.soft_high, 0.069);
     }
 }

@@ -182,7 +182,7 @@ impl Default for SimConfig {
             kind: KindName::Gripper,
             protocol: ProtocolName::Canopen,
             min: 0.0,
-            max: 0.068,
+            max: 0.069,
             max_velocity: 0.083,
             max_acceleration: 0.32,
             initial: 0.0,

@@ -7,8 +7,8 @@ use super::WorldError;
 /// across the closing axis (gripper frame, see the [module docs](super)).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct GripperModel {
-    /// Largest distance between the pads (m). PG70: 0.068 (the 0–69 mm of the SMP driver, with
-    /// a millimetre kept clear of the end stop).
+    /// Largest distance between the pads (m). PG70: 0.069 (the 0–69 mm of the SMP driver, a
+    /// millimetre inside the 70 mm nominal stroke).
     pub max_opening_m: f32,
     /// Pad length along the approach axis z (m), ending at the fingertip (the TCP plane).
     pub finger_pad_length_m: f32,
@@ -23,7 +23,7 @@ impl Default for GripperModel {
     /// A Schunk PG70 with 30 mm × 16 mm flat jaws at 40 N.
     fn default() -> Self {
         Self {
-            max_opening_m: 0.068,
+            max_opening_m: 0.069,
             finger_pad_length_m: 0.03,
             finger_pad_width_m: 0.016,
             grip_force_n: 40.0,
