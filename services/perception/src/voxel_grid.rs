@@ -234,9 +234,10 @@ impl VoxelGrid {
                 run.offsets[0] += p.x - run.origin[0];
                 run.offsets[1] += p.y - run.origin[1];
                 run.offsets[2] += p.z - run.origin[2];
-                run.rgb[0] += (p.rgb >> 16) & 0xff;
-                run.rgb[1] += (p.rgb >> 8) & 0xff;
-                run.rgb[2] += p.rgb & 0xff;
+                let (r, g, b) = p.rgb_bytes();
+                run.rgb[0] += u32::from(r);
+                run.rgb[1] += u32::from(g);
+                run.rgb[2] += u32::from(b);
                 run.count += 1;
                 self.raw_to_voxel[here] = run.voxel;
             }
